@@ -1,0 +1,276 @@
+//! Stabilized nodal integration, shared by every kind of point (FE now, RK and coupled later).
+//!
+//! Every node is an integration point I with the volume V_I of its nodal domain (the union of
+//! the octants at I of the adjacent hexahedra) and a stencil of reference-gradient weights
+//! g_IJ, stored in CSR form ([`Stencils`]), so that
+//!
+//! F_I = Σ_J x_J ⊗ g_IJ,    f_J^int = Σ_I V_I P_I g_IJ   (P the first Piola–Kirchhoff stress).
+//!
+//! For FE points g_IJ is the FE gradient smoothed over the nodal domain,
+//! g_IJ = (1/V_I) Σ_{k ∈ I} ∫_Ωₖ ∇N_J dV (DESIGN §2.2), which reproduces linear fields exactly.
+//!
+//! # Stabilization: octant sub-domains (Puso, Chen, Zywicz & Elmer, IJNME 74 (2008) 416–446)
+//!
+//! Nodal averaging alone leaves spurious low-energy modes (the 3D relatives of the 1D odd–even
+//! mode). Each octant k ∈ I has its own smoothed gradient g^k_J = (1/Vₖ) ∫_Ωₖ ∇N_J dV, hence its
+//! own deformation gradient Fₖ and rate of deformation Dₖ. Each sub-cell carries a
+//! stabilization stress τₖ driven by the difference between its rate and the point's:
+//!
+//! τₖ ← Q τₖ Qᵀ + α C : (Dₖ − D_I) Δt,   then |dev τₖ|_vM ≤ σ_flow(I) for plastic materials,
+//!
+//! Q the point's Hughes–Winget rotation, C the isotropic elastic tensor of the point's
+//! material, Dₖ − D_I = sym(Ḟₖ Fₖ⁻¹ − Ḟ_I F_I⁻¹) with both at the end of the step (so the
+//! difference vanishes for every linear field and is exactly objective). Its forces follow from the power Σₖ Vₖ J τₖ : (Dₖ − D_I):
+//!
+//! f_J = Σₖ Vₖ J τₖ Fₖ⁻ᵀ g^k_J − Σ_I (Σ_{k∈I} Vₖ J τₖ F_I⁻ᵀ) g_IJ.
+//!
+//! In the small-strain elastic range this is exactly the stiffness α Vₖ (Bₖ − B_I)ᵀ C (Bₖ − B_I)
+//! of the study in DESIGN §2.1 (α = 1 equals integrating over the eight octants); it vanishes
+//! for every linear field (the patch tests hold); it is objective (a rigid rotation gives
+//! Dₖ = D_I = 0 and only rotates τₖ). The stabilization work is reported in the energy balance.
+//!
+//! Why this form, by measurement (Taylor bar, quarter model, 6 × 60 divisions, `cargo test
+//! --release --test taylor_bar`; published 21.4 mm / 7.0 mm / ε̄ᵖ 2.5–3.3):
+//!
+//! | stabilization | α | final length | footprint radius | peak ε̄ᵖ |
+//! |---|---|---|---|---|
+//! | total-strain penalty ½ α Vₖ (Eₖ − E_I):C:(Eₖ − E_I) | 1.0 | 20.49 mm | 4.92 mm | 0.97 |
+//! | the same | 0.1 | 21.46 mm | 6.42 mm | 1.48 |
+//! | none | 0 | 21.50 mm | 7.50 mm | 3.67 (time step collapses) |
+//! | incremental, capped at the flow stress (this) | 1.0 | 21.27 mm | 6.24 mm | 1.64 |
+//! | the same, 10 × 100 divisions | 1.0 | 21.46 mm | 6.76 mm | 2.58 |
+//!
+//! A total-strain penalty at the elastic modulus grows with the total deformation and locks a
+//! flowing metal (sub-cell stresses of several GPa in copper that yields at 0.4 GPa); the
+//! incremental form bounded by the flow stress keeps the sub-cell stress physical. α = 1 is the
+//! smallest factor that passes the spurious-mode test of a free elastic block (α = 0.5 gives a
+//! low mode of the wrong shape, α = 0.1 low modes 25 % too soft; `tests/nodal_integration.rs`).
+//!
+//! Sub-cells are stored grouped by their owner point, so the sub-cells of point I are the
+//! contiguous range `subcell_offsets[I]..subcell_offsets[I + 1]`.
+
+use crate::fe;
+use crate::mesh::Mesh;
+use crate::Vec3;
+
+/// Gradient weights of a set of rows (integration points or sub-cells) in CSR form, with the
+/// transposed index so forces are gathered per node in a fixed order.
+#[derive(Clone, Debug, Default)]
+pub struct Stencils {
+    /// Row r's entries are `offsets[r]..offsets[r + 1]`.
+    pub offsets: Vec<usize>,
+    /// The node J of each entry.
+    pub nodes: Vec<u32>,
+    /// The reference-gradient weight g_rJ of each entry.
+    pub weights: Vec<Vec3>,
+    /// Node J's transposed entries are `by_node_offsets[J]..by_node_offsets[J + 1]`.
+    pub by_node_offsets: Vec<usize>,
+    /// For each transposed entry, the row it belongs to.
+    pub by_node_rows: Vec<u32>,
+    /// For each transposed entry, its index into `nodes` / `weights`.
+    pub by_node_entries: Vec<u32>,
+}
+
+impl Stencils {
+    /// Builds the CSR arrays from rows of `(node, weight)` pairs, for `node_count` nodes.
+    pub fn from_rows(rows: &[Vec<(usize, Vec3)>], node_count: usize) -> Stencils {
+        let mut offsets = Vec::with_capacity(rows.len() + 1);
+        offsets.push(0);
+        let mut nodes = Vec::new();
+        let mut weights = Vec::new();
+        for row in rows {
+            for &(j, g) in row {
+                nodes.push(j as u32);
+                weights.push(g);
+            }
+            offsets.push(nodes.len());
+        }
+        let mut counts = vec![0usize; node_count + 1];
+        for &j in &nodes {
+            counts[j as usize + 1] += 1;
+        }
+        for j in 0..node_count {
+            counts[j + 1] += counts[j];
+        }
+        let by_node_offsets = counts.clone();
+        let mut fill = counts;
+        let mut by_node_rows = vec![0u32; nodes.len()];
+        let mut by_node_entries = vec![0u32; nodes.len()];
+        for r in 0..rows.len() {
+            for e in offsets[r]..offsets[r + 1] {
+                let j = nodes[e] as usize;
+                by_node_rows[fill[j]] = r as u32;
+                by_node_entries[fill[j]] = e as u32;
+                fill[j] += 1;
+            }
+        }
+        Stencils {
+            offsets,
+            nodes,
+            weights,
+            by_node_offsets,
+            by_node_rows,
+            by_node_entries,
+        }
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Σ_J a_J ⊗ g_rJ for row r: the gradient of the nodal field `a` at that row.
+    #[inline]
+    pub fn gradient(&self, row: usize, a: &[Vec3]) -> crate::Mat3 {
+        let mut m = crate::Mat3::zeros();
+        for e in self.offsets[row]..self.offsets[row + 1] {
+            m += a[self.nodes[e] as usize] * self.weights[e].transpose();
+        }
+        m
+    }
+
+    /// The gradients of two nodal fields at row r in one pass: (Σ a_J ⊗ g_rJ, Σ b_J ⊗ g_rJ).
+    #[inline]
+    pub fn gradients(&self, row: usize, a: &[Vec3], b: &[Vec3]) -> (crate::Mat3, crate::Mat3) {
+        let mut ga = crate::Mat3::zeros();
+        let mut gb = crate::Mat3::zeros();
+        for e in self.offsets[row]..self.offsets[row + 1] {
+            let j = self.nodes[e] as usize;
+            let g = self.weights[e].transpose();
+            ga += a[j] * g;
+            gb += b[j] * g;
+        }
+        (ga, gb)
+    }
+
+    /// Σ_r T_r g_rJ over the rows r whose stencil holds node J: the force that row tensors
+    /// `t` (V P for points) put on node J.
+    #[inline]
+    pub fn gather(&self, node: usize, t: &[crate::Mat3]) -> Vec3 {
+        let mut f = Vec3::zeros();
+        for k in self.by_node_offsets[node]..self.by_node_offsets[node + 1] {
+            let row = self.by_node_rows[k] as usize;
+            let e = self.by_node_entries[k] as usize;
+            f += t[row] * self.weights[e];
+        }
+        f
+    }
+
+    /// The largest number of entries in a row.
+    pub fn max_row_len(&self) -> usize {
+        self.offsets
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .max()
+            .unwrap_or(0)
+    }
+}
+
+/// The nodal integration of a mesh: point volumes, point stencils and sub-cell stencils.
+#[derive(Clone, Debug)]
+pub struct NodalIntegration {
+    /// V_I, reference volume of each point's nodal domain (m³).
+    pub volume: Vec<f64>,
+    /// g_IJ, one row per point.
+    pub points: Stencils,
+    /// g^k_J, one row per sub-cell, grouped by owner point.
+    pub subcells: Stencils,
+    /// Vₖ, reference volume of each sub-cell (m³).
+    pub subcell_volume: Vec<f64>,
+    /// Point I owns sub-cells `subcell_offsets[I]..subcell_offsets[I + 1]`.
+    pub subcell_offsets: Vec<usize>,
+    /// The owner point of each sub-cell.
+    pub subcell_owner: Vec<u32>,
+}
+
+/// An element whose reference Jacobian is not positive everywhere.
+#[derive(Clone, Copy, Debug, thiserror::Error)]
+#[error("element {element} is inverted or degenerate in the reference mesh (smallest det J = {min_det:.3e})")]
+pub struct DegenerateElement {
+    /// The element index.
+    pub element: usize,
+    /// Its smallest Jacobian determinant.
+    pub min_det: f64,
+}
+
+impl NodalIntegration {
+    /// Builds FE nodal stencils and octant sub-cells for `mesh` (reference configuration).
+    pub fn fe(mesh: &Mesh) -> Result<NodalIntegration, DegenerateElement> {
+        let octants: Vec<fe::Octants> = mesh
+            .hexes
+            .iter()
+            .enumerate()
+            .map(|(e, hex)| {
+                fe::octants(&hex.map(|i| mesh.nodes[i])).map_err(|bad| DegenerateElement {
+                    element: e,
+                    min_det: bad.min_det,
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let n = mesh.nodes.len();
+        let adjacent = mesh.node_elements();
+        let mut volume = vec![0.0; n];
+        let mut point_rows = Vec::with_capacity(n);
+        let mut subcell_rows = Vec::with_capacity(8 * mesh.hexes.len());
+        let mut subcell_volume = Vec::with_capacity(8 * mesh.hexes.len());
+        let mut subcell_offsets = Vec::with_capacity(n + 1);
+        let mut subcell_owner = Vec::with_capacity(8 * mesh.hexes.len());
+        subcell_offsets.push(0);
+        for (i, adj) in adjacent.iter().enumerate() {
+            let mut row: Vec<(usize, Vec3)> = Vec::with_capacity(27);
+            for &(e, a) in adj {
+                let oct = &octants[e];
+                let vk = oct.volume[a];
+                volume[i] += vk;
+                let hex = &mesh.hexes[e];
+                let mut sub = Vec::with_capacity(8);
+                for b in 0..8 {
+                    let g = oct.gradient_integral[a][b];
+                    sub.push((hex[b], g / vk));
+                    match row.iter_mut().find(|(j, _)| *j == hex[b]) {
+                        Some(entry) => entry.1 += g,
+                        None => row.push((hex[b], g)),
+                    }
+                }
+                subcell_rows.push(sub);
+                subcell_volume.push(vk);
+                subcell_owner.push(i as u32);
+            }
+            row.sort_by_key(|(j, _)| *j);
+            for entry in &mut row {
+                entry.1 /= volume[i];
+            }
+            point_rows.push(row);
+            subcell_offsets.push(subcell_rows.len());
+        }
+        Ok(NodalIntegration {
+            volume,
+            points: Stencils::from_rows(&point_rows, n),
+            subcells: Stencils::from_rows(&subcell_rows, n),
+            subcell_volume,
+            subcell_offsets,
+            subcell_owner,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn volumes_sum_to_body_volume_and_stencils_reproduce_linear_fields() {
+        let mesh = Mesh::cylinder(1.0, 2.0, 4, 3, true);
+        let ni = NodalIntegration::fe(&mesh).unwrap();
+        let total: f64 = ni.volume.iter().sum();
+        assert!((total - std::f64::consts::FRAC_PI_4 * 2.0).abs() < 1e-12);
+        let a = crate::Mat3::new(1.0, 0.2, -0.3, 0.4, 0.9, 0.1, -0.2, 0.3, 1.1);
+        let x: Vec<Vec3> = mesh.nodes.iter().map(|p| a * p).collect();
+        for i in 0..mesh.nodes.len() {
+            assert!((ni.points.gradient(i, &x) - a).norm() < 1e-12);
+        }
+        for k in 0..ni.subcells.rows() {
+            assert!((ni.subcells.gradient(k, &x) - a).norm() < 1e-12);
+        }
+    }
+}

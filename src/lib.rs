@@ -1,0 +1,21 @@
+//! kcview: explicit dynamics for high-rate fracture with the evolutionary coupled FEM/RKPM
+//! method of KC-FEMFRE (Wu, Magallanes, Choi & Crawford, ASCE J. Eng. Mech. 139(4), 2013),
+//! recorded to Rerun.
+//!
+//! A [`scenario`] file becomes a [`solver::Model`] and a [`solver::State`]; the [`run`]
+//! module drives the solver in a worker thread and streams frames to the recorder
+//! ([`record`], the only module that talks to Rerun).
+
+pub mod bc;
+pub mod fe;
+pub mod integration;
+pub mod material;
+pub mod mesh;
+pub mod output;
+pub mod scenario;
+pub mod solver;
+
+/// A 3-vector of f64.
+pub type Vec3 = nalgebra::Vector3<f64>;
+/// A 3×3 matrix of f64.
+pub type Mat3 = nalgebra::Matrix3<f64>;

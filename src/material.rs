@@ -1,0 +1,384 @@
+//! Materials: parameters, per-point state and a pure stress update.
+//!
+//! All stress updates are hypoelastic in the Jaumann rate, σ̇ = C : D + Wσ − σW (DESIGN §3).
+//! The rotation part is integrated with the Hughes–Winget increment
+//! Q = (1 − ½Δt W)⁻¹ (1 + ½Δt W), σ ← Q σ Qᵀ (Hughes & Winget, IJNME 15 (1980) 1862–1867):
+//! Q is exactly orthogonal, so a rigid rotation rotates the stress and creates none.
+//! The constitutive part then takes the strain increment Δε = D Δt in the rotated frame.
+//!
+//! Sign convention: stress positive in tension; pressure p = −tr σ / 3, positive in compression.
+//!
+//! Per-point state is the Cauchy stress (in [`crate::solver::State::stress`]) and a history
+//! vector of named scalars ([`Material::variables`]), so triggers, the recording and the
+//! material-point driver can ask for a variable by name.
+
+use crate::Mat3;
+
+/// Isotropic linear elasticity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Elastic {
+    /// Mass density ρ₀ in the reference configuration (kg/m³).
+    pub density: f64,
+    /// Young's modulus E (Pa).
+    pub youngs_modulus: f64,
+    /// Poisson's ratio ν (−).
+    pub poisson_ratio: f64,
+}
+
+impl Elastic {
+    /// Lamé constants (λ, μ).
+    pub fn lame(&self) -> (f64, f64) {
+        let (e, nu) = (self.youngs_modulus, self.poisson_ratio);
+        (
+            e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+            e / (2.0 * (1.0 + nu)),
+        )
+    }
+
+    /// Adds C : Δε to σ.
+    fn add_elastic(&self, sigma: &mut Mat3, strain: &Mat3) {
+        let (lambda, mu) = self.lame();
+        *sigma += 2.0 * mu * strain + Mat3::identity() * (lambda * strain.trace());
+    }
+}
+
+/// Isotropic hardening laws for J2 plasticity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Hardening {
+    /// σ_y = σ_y0 + H ε̄ᵖ with H = E E_t / (E − E_t) from the tangent modulus E_t of the
+    /// uniaxial stress–strain curve.
+    Linear {
+        /// Initial yield stress σ_y0 (Pa).
+        yield_stress: f64,
+        /// Tangent modulus E_t of the bilinear uniaxial curve (Pa).
+        tangent_modulus: f64,
+    },
+    /// Johnson & Cook (1983): σ_y = [A + B ε̄ᵖⁿ][1 + C ln ε̇*][1 − T*ᵐ],
+    /// ε̇* = max(ε̇ᵖ/ε̇₀, 1), T* = (T − T_room)/(T_melt − T_room), with adiabatic heating
+    /// Ṫ = χ σ_y ε̄̇ᵖ / (ρ c_v).
+    JohnsonCook {
+        /// A (Pa).
+        a: f64,
+        /// B (Pa).
+        b: f64,
+        /// n (−).
+        n: f64,
+        /// C (−).
+        c: f64,
+        /// m (−).
+        m: f64,
+        /// Melting temperature (K).
+        melt_temperature: f64,
+        /// Room (reference) temperature (K).
+        room_temperature: f64,
+        /// Reference strain rate ε̇₀ (1/s).
+        reference_strain_rate: f64,
+        /// Specific heat c_v (J/kg K).
+        specific_heat: f64,
+        /// Taylor–Quinney fraction χ of plastic work turned into heat.
+        taylor_quinney: f64,
+    },
+}
+
+/// J2 (von Mises) plasticity with isotropic hardening, radial return.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plastic {
+    /// Elastic constants.
+    pub elastic: Elastic,
+    /// Hardening law.
+    pub hardening: Hardening,
+}
+
+/// A material model with its parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Material {
+    /// Linear elastic (hypoelastic, Jaumann rate).
+    Elastic(Elastic),
+    /// J2 plasticity (hypoelastic, Jaumann rate, radial return).
+    Plastic(Plastic),
+}
+
+/// History layout of [`Material::Plastic`].
+const PLASTIC_STRAIN: usize = 0;
+const PLASTIC_STRAIN_RATE: usize = 1;
+const TEMPERATURE: usize = 2;
+
+impl Material {
+    /// The elastic constants.
+    pub fn elastic(&self) -> &Elastic {
+        match self {
+            Material::Elastic(e) => e,
+            Material::Plastic(p) => &p.elastic,
+        }
+    }
+
+    /// Reference density ρ₀ (kg/m³).
+    pub fn density(&self) -> f64 {
+        self.elastic().density
+    }
+
+    /// λ + 2μ, the modulus of the dilatational wave (Pa).
+    pub fn dilatational_modulus(&self) -> f64 {
+        let (lambda, mu) = self.elastic().lame();
+        lambda + 2.0 * mu
+    }
+
+    /// Names of the history variables, in history order.
+    pub fn variables(&self) -> &'static [&'static str] {
+        match self {
+            Material::Elastic(_) => &[],
+            Material::Plastic(_) => &["plastic_strain", "plastic_strain_rate", "temperature"],
+        }
+    }
+
+    /// Index of a named history variable.
+    pub fn variable(&self, name: &str) -> Option<usize> {
+        self.variables().iter().position(|v| *v == name)
+    }
+
+    /// The current flow stress of a plastic material (Pa); `None` for materials without one.
+    pub fn flow_stress(&self, history: &[f64]) -> Option<f64> {
+        match self {
+            Material::Elastic(_) => None,
+            Material::Plastic(p) => Some(p.flow_stress(
+                history[PLASTIC_STRAIN],
+                history[PLASTIC_STRAIN_RATE],
+                history[TEMPERATURE],
+            )),
+        }
+    }
+
+    /// Initial history values at temperature `temperature` (K).
+    pub fn initial_history(&self, history: &mut [f64], temperature: f64) {
+        history.fill(0.0);
+        if let Material::Plastic(_) = self {
+            history[TEMPERATURE] = temperature;
+        }
+    }
+
+    /// Advances the Cauchy stress `sigma` and the history over a step `dt` with rate of
+    /// deformation `d` and spin `w` (see the module docs).
+    pub fn update(&self, sigma: &mut Mat3, history: &mut [f64], d: &Mat3, w: &Mat3, dt: f64) {
+        rotate_jaumann(sigma, w, dt);
+        self.constitutive(sigma, history, &(d * dt), dt);
+    }
+
+    /// The constitutive part of [`Material::update`]: advances the (already rotated) stress by
+    /// the strain increment `strain` over `dt`.
+    pub fn constitutive(&self, sigma: &mut Mat3, history: &mut [f64], strain: &Mat3, dt: f64) {
+        match self {
+            Material::Elastic(e) => e.add_elastic(sigma, strain),
+            Material::Plastic(p) => p.update(sigma, history, strain, dt),
+        }
+    }
+}
+
+/// σ ← Q σ Qᵀ with the Hughes–Winget rotation of [`hughes_winget`].
+pub fn rotate_jaumann(sigma: &mut Mat3, w: &Mat3, dt: f64) {
+    let q = hughes_winget(w, dt);
+    *sigma = q * *sigma * q.transpose();
+}
+
+/// The Hughes–Winget rotation Q = (1 − ½Δt W)⁻¹ (1 + ½Δt W) of a spin W over Δt: exactly
+/// orthogonal for skew W.
+pub fn hughes_winget(w: &Mat3, dt: f64) -> Mat3 {
+    // For skew W, 1 − ½ΔtW has eigenvalues 1 and 1 ± iθ: det = 1 + θ² ≥ 1, so the inverse
+    // exists; it is written out as adj/det to need no fallible call.
+    let a = Mat3::identity() - 0.5 * dt * w;
+    let inverse = crate::fe::cofactor(&a).transpose() / a.determinant();
+    inverse * (Mat3::identity() + 0.5 * dt * w)
+}
+
+/// Deviatoric part of a tensor.
+pub fn deviator(a: &Mat3) -> Mat3 {
+    a - Mat3::identity() * (a.trace() / 3.0)
+}
+
+/// Von Mises equivalent stress √(3/2 s:s).
+pub fn von_mises(sigma: &Mat3) -> f64 {
+    let s = deviator(sigma);
+    (1.5 * s.dot(&s)).sqrt()
+}
+
+/// Pressure p = −tr σ / 3 (positive in compression).
+pub fn pressure(sigma: &Mat3) -> f64 {
+    -sigma.trace() / 3.0
+}
+
+impl Plastic {
+    /// Flow stress at plastic strain `ep`, plastic strain rate `rate` and temperature `t`.
+    pub fn flow_stress(&self, ep: f64, rate: f64, t: f64) -> f64 {
+        match self.hardening {
+            Hardening::Linear {
+                yield_stress,
+                tangent_modulus,
+            } => {
+                let e = self.elastic.youngs_modulus;
+                yield_stress + e * tangent_modulus / (e - tangent_modulus) * ep
+            }
+            Hardening::JohnsonCook {
+                a,
+                b,
+                n,
+                c,
+                m,
+                melt_temperature,
+                room_temperature,
+                reference_strain_rate,
+                ..
+            } => {
+                let strain = a + b * ep.max(0.0).powf(n);
+                let rate_factor = 1.0 + c * (rate / reference_strain_rate).max(1.0).ln();
+                let homologous = ((t - room_temperature) / (melt_temperature - room_temperature))
+                    .clamp(0.0, 1.0);
+                strain * rate_factor * (1.0 - homologous.powf(m))
+            }
+        }
+    }
+
+    /// Radial return (Simo & Hughes, Computational Inelasticity, Box 3.2) on the rotated
+    /// stress with a strain increment `strain`. The consistency condition
+    /// q_trial − 3μΔε̄ᵖ = σ_y(ε̄ᵖ + Δε̄ᵖ, Δε̄ᵖ/Δt, T) is solved by safeguarded Newton
+    /// iteration (closed form for linear hardening); the temperature is taken at the start of
+    /// the step and then advanced by the plastic work.
+    fn update(&self, sigma: &mut Mat3, history: &mut [f64], strain: &Mat3, dt: f64) {
+        self.elastic.add_elastic(sigma, strain);
+        let (_, mu) = self.elastic.lame();
+        let ep = history[PLASTIC_STRAIN];
+        let temperature = history[TEMPERATURE];
+        let s = deviator(sigma);
+        let q_trial = (1.5 * s.dot(&s)).sqrt();
+        let yield_now = self.flow_stress(ep, 0.0, temperature);
+        if q_trial <= yield_now {
+            history[PLASTIC_STRAIN_RATE] = 0.0;
+            return;
+        }
+        let residual =
+            |dep: f64| q_trial - 3.0 * mu * dep - self.flow_stress(ep + dep, dep / dt, temperature);
+        let dep = match self.hardening {
+            Hardening::Linear {
+                tangent_modulus, ..
+            } => {
+                let e = self.elastic.youngs_modulus;
+                let h = e * tangent_modulus / (e - tangent_modulus);
+                (q_trial - yield_now) / (3.0 * mu + h)
+            }
+            Hardening::JohnsonCook { .. } => {
+                let (mut lo, mut hi) = (0.0, q_trial / (3.0 * mu));
+                let mut dep = (q_trial - yield_now) / (3.0 * mu);
+                for _ in 0..60 {
+                    let r = residual(dep);
+                    if r > 0.0 {
+                        lo = dep;
+                    } else {
+                        hi = dep;
+                    }
+                    let h = 1e-8 * dep.max(1e-12);
+                    let slope = (residual(dep + h) - r) / h;
+                    let newton = dep - r / slope;
+                    dep = if slope < 0.0 && newton > lo && newton < hi {
+                        newton
+                    } else {
+                        0.5 * (lo + hi)
+                    };
+                    if (hi - lo) < 1e-14 * hi || r.abs() < 1e-12 * q_trial {
+                        break;
+                    }
+                }
+                dep
+            }
+        };
+        let scale = 1.0 - 3.0 * mu * dep / q_trial;
+        let p = sigma.trace() / 3.0;
+        *sigma = s * scale + Mat3::identity() * p;
+        history[PLASTIC_STRAIN] = ep + dep;
+        history[PLASTIC_STRAIN_RATE] = dep / dt;
+        if let Hardening::JohnsonCook {
+            specific_heat,
+            taylor_quinney,
+            ..
+        } = self.hardening
+        {
+            let flow = q_trial - 3.0 * mu * dep;
+            history[TEMPERATURE] +=
+                taylor_quinney * flow * dep / (self.elastic.density * specific_heat);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn copper_jc() -> Plastic {
+        Plastic {
+            elastic: Elastic {
+                density: 8960.0,
+                youngs_modulus: 124e9,
+                poisson_ratio: 0.34,
+            },
+            hardening: Hardening::JohnsonCook {
+                a: 90e6,
+                b: 292e6,
+                n: 0.31,
+                c: 0.025,
+                m: 1.09,
+                melt_temperature: 1356.0,
+                room_temperature: 293.0,
+                reference_strain_rate: 1.0,
+                specific_heat: 383.0,
+                taylor_quinney: 0.9,
+            },
+        }
+    }
+
+    /// Return mapping lands on the yield surface: after a plastic step the von Mises stress
+    /// equals the flow stress at the new plastic strain and rate (to 1e-9 relative).
+    #[test]
+    fn radial_return_lands_on_yield_surface() {
+        let m = Material::Plastic(copper_jc());
+        let mut sigma = Mat3::zeros();
+        let mut h = [0.0; 3];
+        m.initial_history(&mut h, 293.0);
+        let d = Mat3::new(1e4, 0.0, 0.0, 0.0, -0.5e4, 0.0, 0.0, 0.0, -0.5e4);
+        for _ in 0..199 {
+            m.update(&mut sigma, &mut h, &d, &Mat3::zeros(), 1e-7);
+        }
+        let start_temperature = h[2];
+        m.update(&mut sigma, &mut h, &d, &Mat3::zeros(), 1e-7);
+        let Material::Plastic(p) = m else {
+            unreachable!()
+        };
+        assert!(h[0] > 0.1 && h[2] > start_temperature);
+        // The flow stress of the step is evaluated at the start-of-step temperature.
+        let q = von_mises(&sigma);
+        let y = p.flow_stress(h[0], h[1], start_temperature);
+        assert!((q - y).abs() / y < 1e-9, "q = {q}, y = {y}");
+    }
+
+    #[test]
+    fn linear_hardening_uniaxial_tangent() {
+        let e = Elastic {
+            density: 8930.0,
+            youngs_modulus: 117e9,
+            poisson_ratio: 0.35,
+        };
+        let m = Material::Plastic(Plastic {
+            elastic: e,
+            hardening: Hardening::Linear {
+                yield_stress: 400e6,
+                tangent_modulus: 100e6,
+            },
+        });
+        let mut sigma = Mat3::zeros();
+        let mut h = [0.0; 3];
+        // Strain-driven deviatoric path: the equivalent stress follows σ_y + H ε̄ᵖ exactly.
+        let d = Mat3::new(1.0, 0.0, 0.0, 0.0, -0.5, 0.0, 0.0, 0.0, -0.5);
+        for _ in 0..1000 {
+            m.update(&mut sigma, &mut h, &d, &Mat3::zeros(), 1e-4);
+        }
+        let hmod = 117e9 * 100e6 / (117e9 - 100e6);
+        let expected = 400e6 + hmod * h[0];
+        assert!((von_mises(&sigma) - expected).abs() < 1e-9 * expected);
+    }
+}

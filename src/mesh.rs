@@ -1,0 +1,334 @@
+//! Hexahedral meshes: node arrays, hex8 connectivity, generators, node and face sets.
+//!
+//! Node ordering of a hex8 follows the usual convention (LS-DYNA, VTK): nodes 0–3 are the
+//! face ζ = −1 counter-clockwise seen from +ζ, nodes 4–7 the face ζ = +1, so that node `a`
+//! sits at the natural coordinates [`HEX_CORNERS`]`[a]`.
+
+use std::collections::HashMap;
+
+use crate::Vec3;
+
+/// Natural coordinates (ξ, η, ζ) of the eight hex8 corners.
+pub const HEX_CORNERS: [[f64; 3]; 8] = [
+    [-1.0, -1.0, -1.0],
+    [1.0, -1.0, -1.0],
+    [1.0, 1.0, -1.0],
+    [-1.0, 1.0, -1.0],
+    [-1.0, -1.0, 1.0],
+    [1.0, -1.0, 1.0],
+    [1.0, 1.0, 1.0],
+    [-1.0, 1.0, 1.0],
+];
+
+/// The six faces of a hex8 as local node indices, ordered so that the right-hand normal
+/// points out of the element.
+pub const HEX_FACES: [[usize; 4]; 6] = [
+    [0, 3, 2, 1],
+    [4, 5, 6, 7],
+    [0, 1, 5, 4],
+    [2, 3, 7, 6],
+    [0, 4, 7, 3],
+    [1, 2, 6, 5],
+];
+
+/// A hex8 mesh: reference node coordinates and element connectivity.
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    /// Reference coordinates of the nodes (m).
+    pub nodes: Vec<Vec3>,
+    /// Eight node indices per element, in the order of [`HEX_CORNERS`].
+    pub hexes: Vec<[usize; 8]>,
+}
+
+/// A quadrilateral boundary face: four node indices, outward normal by the right-hand rule.
+pub type Face = [usize; 4];
+
+/// A coordinate axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    /// The x axis.
+    X,
+    /// The y axis.
+    Y,
+    /// The z axis.
+    Z,
+}
+
+impl Axis {
+    /// Index of the axis in a coordinate triple.
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+}
+
+impl Mesh {
+    /// A box `[origin, origin + size]` split into `divisions` elements per axis.
+    pub fn block(origin: Vec3, size: Vec3, divisions: [usize; 3]) -> Mesh {
+        let [nx, ny, nz] = divisions;
+        let id = |i: usize, j: usize, k: usize| i + (nx + 1) * (j + (ny + 1) * k);
+        let mut nodes = Vec::with_capacity((nx + 1) * (ny + 1) * (nz + 1));
+        for k in 0..=nz {
+            for j in 0..=ny {
+                for i in 0..=nx {
+                    nodes.push(Vec3::new(
+                        origin.x + size.x * i as f64 / nx as f64,
+                        origin.y + size.y * j as f64 / ny as f64,
+                        origin.z + size.z * k as f64 / nz as f64,
+                    ));
+                }
+            }
+        }
+        let mut hexes = Vec::with_capacity(nx * ny * nz);
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    hexes.push([
+                        id(i, j, k),
+                        id(i + 1, j, k),
+                        id(i + 1, j + 1, k),
+                        id(i, j + 1, k),
+                        id(i, j, k + 1),
+                        id(i + 1, j, k + 1),
+                        id(i + 1, j + 1, k + 1),
+                        id(i, j + 1, k + 1),
+                    ]);
+                }
+            }
+        }
+        Mesh { nodes, hexes }
+    }
+
+    /// A solid cylinder along +z from z = 0 to `length`, in an O-grid ("butterfly") layout:
+    /// a square core of `n × n` cells per quadrant surrounded by a ring of `m` radial cells,
+    /// with `n = radial / 2` and `m = radial − n`, so that `radial` cells span the radius along
+    /// the x axis with equal spacing. No element is degenerate.
+    ///
+    /// The rim nodes sit on the radius r·√(π / A₁), A₁ the area of the inscribed polygon of the
+    /// unit circle with the rim's segments, so the polygonal cross-section has exactly the area
+    /// π r² and the body has exactly the cylinder's mass.
+    ///
+    /// `quarter` keeps only x ≥ 0, y ≥ 0 (for a model with two symmetry planes).
+    pub fn cylinder(radius: f64, length: f64, radial: usize, axial: usize, quarter: bool) -> Mesh {
+        let n = (radial / 2).max(1);
+        let m = radial.saturating_sub(n).max(1);
+        let (points, quads) = quarter_disc(radius, n, m);
+        let mut disc = Planar::default();
+        let turns = if quarter { 1 } else { 4 };
+        for turn in 0..turns {
+            let (s, c) = (turn as f64 * std::f64::consts::FRAC_PI_2).sin_cos();
+            let rotated: Vec<[f64; 2]> = points
+                .iter()
+                .map(|p| [c * p[0] - s * p[1], s * p[0] + c * p[1]])
+                .collect();
+            disc.add_patch(&rotated, &quads, 1e-9 * radius);
+        }
+        disc.extrude(length, axial)
+    }
+
+    /// Indices of the nodes whose reference position satisfies `pick`, in increasing order.
+    pub fn select_nodes(&self, pick: impl Fn(&Vec3) -> bool) -> Vec<usize> {
+        (0..self.nodes.len())
+            .filter(|&i| pick(&self.nodes[i]))
+            .collect()
+    }
+
+    /// The faces that belong to exactly one element, in a deterministic order (by element,
+    /// then local face).
+    pub fn boundary_faces(&self) -> Vec<Face> {
+        let key = |f: &Face| {
+            let mut k = *f;
+            k.sort_unstable();
+            k
+        };
+        let mut count: HashMap<[usize; 4], u32> = HashMap::new();
+        for hex in &self.hexes {
+            for local in HEX_FACES {
+                let face = local.map(|a| hex[a]);
+                *count.entry(key(&face)).or_insert(0) += 1;
+            }
+        }
+        let mut faces = Vec::new();
+        for hex in &self.hexes {
+            for local in HEX_FACES {
+                let face = local.map(|a| hex[a]);
+                if count[&key(&face)] == 1 {
+                    faces.push(face);
+                }
+            }
+        }
+        faces
+    }
+
+    /// The boundary faces all of whose nodes satisfy `pick`.
+    pub fn select_faces(&self, pick: impl Fn(&Vec3) -> bool) -> Vec<Face> {
+        self.boundary_faces()
+            .into_iter()
+            .filter(|f| f.iter().all(|&i| pick(&self.nodes[i])))
+            .collect()
+    }
+
+    /// Elements adjacent to each node: `(element, local corner)` pairs in increasing element order.
+    pub fn node_elements(&self) -> Vec<Vec<(usize, usize)>> {
+        let mut adjacent = vec![Vec::new(); self.nodes.len()];
+        for (e, hex) in self.hexes.iter().enumerate() {
+            for (a, &i) in hex.iter().enumerate() {
+                adjacent[i].push((e, a));
+            }
+        }
+        adjacent
+    }
+
+    /// Axis-aligned bounding box of the reference configuration.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let mut lo = Vec3::repeat(f64::INFINITY);
+        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+        for x in &self.nodes {
+            lo = lo.inf(x);
+            hi = hi.sup(x);
+        }
+        (lo, hi)
+    }
+}
+
+/// The quarter disc x ≥ 0, y ≥ 0 as quads: a square core `[0, a]²` of `n × n` cells and two
+/// ring patches of `n × m` cells between the core's outer sides and the rim.
+fn quarter_disc(radius: f64, n: usize, m: usize) -> (Vec<[f64; 2]>, Vec<[usize; 4]>) {
+    let core = radius * n as f64 / (n + m) as f64;
+    let rim_segments = (8 * n) as f64;
+    let inscribed = rim_segments / (2.0 * std::f64::consts::PI)
+        * (2.0 * std::f64::consts::PI / rim_segments).sin();
+    let rim = radius / inscribed.sqrt();
+    let mut planar = Planar::default();
+    let grid = |f: &dyn Fn(f64, f64) -> [f64; 2], ni: usize, nj: usize| {
+        let mut points = Vec::with_capacity((ni + 1) * (nj + 1));
+        for j in 0..=nj {
+            for i in 0..=ni {
+                points.push(f(i as f64 / ni as f64, j as f64 / nj as f64));
+            }
+        }
+        let mut quads = Vec::with_capacity(ni * nj);
+        for j in 0..nj {
+            for i in 0..ni {
+                let id = |i: usize, j: usize| i + (ni + 1) * j;
+                quads.push([id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        (points, quads)
+    };
+    let tol = 1e-9 * radius;
+    let (p, q) = grid(&|s, t| [core * s, core * t], n, n);
+    planar.add_patch(&p, &q, tol);
+    let quarter = std::f64::consts::FRAC_PI_4;
+    let side_x = |s: f64, t: f64| {
+        let (sin, cos) = (s * quarter).sin_cos();
+        let inner = [core, core * s];
+        let outer = [rim * cos, rim * sin];
+        [
+            inner[0] + t * (outer[0] - inner[0]),
+            inner[1] + t * (outer[1] - inner[1]),
+        ]
+    };
+    let (p, q) = grid(&side_x, n, m);
+    planar.add_patch(&p, &q, tol);
+    let side_y = |s: f64, t: f64| {
+        let (sin, cos) = (quarter + s * quarter).sin_cos();
+        let inner = [core * (1.0 - s), core];
+        let outer = [rim * cos, rim * sin];
+        [
+            inner[0] + t * (outer[0] - inner[0]),
+            inner[1] + t * (outer[1] - inner[1]),
+        ]
+    };
+    let (p, q) = grid(&side_y, n, m);
+    planar.add_patch(&p, &q, tol);
+    (planar.points, planar.quads)
+}
+
+/// A planar quad mesh assembled from patches whose coincident nodes are merged.
+#[derive(Default)]
+struct Planar {
+    points: Vec<[f64; 2]>,
+    quads: Vec<[usize; 4]>,
+    index: HashMap<(i64, i64), usize>,
+}
+
+impl Planar {
+    /// Adds a patch, merging nodes closer than `tol` to existing ones and orienting every quad
+    /// counter-clockwise.
+    fn add_patch(&mut self, points: &[[f64; 2]], quads: &[[usize; 4]], tol: f64) {
+        let ids: Vec<usize> = points
+            .iter()
+            .map(|p| {
+                let key = ((p[0] / tol).round() as i64, (p[1] / tol).round() as i64);
+                *self.index.entry(key).or_insert_with(|| {
+                    self.points.push(*p);
+                    self.points.len() - 1
+                })
+            })
+            .collect();
+        for quad in quads {
+            let mut q = quad.map(|a| ids[a]);
+            let p = q.map(|i| self.points[i]);
+            let area2: f64 = (0..4)
+                .map(|a| {
+                    let b = (a + 1) % 4;
+                    p[a][0] * p[b][1] - p[b][0] * p[a][1]
+                })
+                .sum();
+            if area2 < 0.0 {
+                q.swap(1, 3);
+            }
+            self.quads.push(q);
+        }
+    }
+
+    /// Extrudes the planar mesh along +z into `layers` hex layers over `length`.
+    fn extrude(&self, length: f64, layers: usize) -> Mesh {
+        let np = self.points.len();
+        let mut nodes = Vec::with_capacity(np * (layers + 1));
+        for k in 0..=layers {
+            let z = length * k as f64 / layers as f64;
+            nodes.extend(self.points.iter().map(|p| Vec3::new(p[0], p[1], z)));
+        }
+        let mut hexes = Vec::with_capacity(self.quads.len() * layers);
+        for k in 0..layers {
+            for q in &self.quads {
+                let lo = q.map(|i| i + k * np);
+                let hi = q.map(|i| i + (k + 1) * np);
+                hexes.push([lo[0], lo[1], lo[2], lo[3], hi[0], hi[1], hi[2], hi[3]]);
+            }
+        }
+        Mesh { nodes, hexes }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn block_counts_and_boundary() {
+        let mesh = Mesh::block(Vec3::zeros(), Vec3::new(1.0, 2.0, 3.0), [2, 3, 4]);
+        assert_eq!(mesh.nodes.len(), 3 * 4 * 5);
+        assert_eq!(mesh.hexes.len(), 24);
+        assert_eq!(mesh.boundary_faces().len(), 2 * (6 + 8 + 12));
+        let bottom = mesh.select_faces(|x| x.z.abs() < 1e-12);
+        assert_eq!(bottom.len(), 6);
+    }
+
+    #[test]
+    fn cylinder_quarter_and_full_counts() {
+        let q = Mesh::cylinder(1.0, 1.0, 4, 2, true);
+        // core 2×2 plus two ring patches 2×2 per layer.
+        assert_eq!(q.hexes.len(), 12 * 2);
+        let full = Mesh::cylinder(1.0, 1.0, 4, 2, false);
+        assert_eq!(full.hexes.len(), 48 * 2);
+        // Full disc nodes per plane: core (2n+1)² plus 4 patches of n·2 × m new nodes.
+        assert_eq!(full.nodes.len(), (25 + 4 * 4 * 2) * 3);
+    }
+}

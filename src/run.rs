@@ -1,0 +1,413 @@
+//! Running a scenario: the step loop with its output schedule ([`drive`]), and the whole run
+//! with a worker thread, the recorder thread, a progress bar, Ctrl-C and a summary
+//! ([`run_scenario`]).
+//!
+//! Back-pressure: frames travel over a bounded channel of [`FRAME_QUEUE`] frames; when the
+//! recorder falls behind, the solver waits. No frame is dropped.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crate::output;
+use crate::record::{self, Frame, History, Message, Setup, Sink, Wall};
+use crate::scenario::{BuildError, Loaded};
+use crate::solver::{self, Energies, Failure, Model, State};
+
+/// Frames the solver may be ahead of the recorder.
+pub const FRAME_QUEUE: usize = 4;
+
+/// When to sample histories and write frames.
+#[derive(Clone, Copy, Debug)]
+pub struct Schedule {
+    /// End time (s).
+    pub end_time: f64,
+    /// Simulated time between frames (s).
+    pub frame_interval: f64,
+    /// Steps between history samples.
+    pub history_every: u64,
+}
+
+/// What [`drive`] reports to its caller as the run goes.
+pub enum Event<'a> {
+    /// A history sample: energies and the time step now.
+    Sample(&'a State, &'a Energies),
+    /// An output frame is due (at t = 0, every frame interval, and at the end).
+    Frame(&'a State),
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Outcome {
+    /// Reached the end time.
+    Completed,
+    /// Stopped by the user (Ctrl-C).
+    Interrupted,
+    /// Stopped by a numerical failure.
+    Failed(Failure),
+}
+
+/// Steps `state` to the schedule's end time, reporting samples and frames to `on_event`.
+/// Checks `stop` every step. The last step is shortened to land on the end time.
+pub fn drive(
+    model: &Model,
+    state: &mut State,
+    schedule: &Schedule,
+    stop: &AtomicBool,
+    progress: Option<&Progress>,
+    mut on_event: impl FnMut(Event<'_>),
+) -> Outcome {
+    let sample = |state: &State, on_event: &mut dyn FnMut(Event<'_>)| {
+        let e = state.energies(model);
+        on_event(Event::Sample(state, &e));
+    };
+    sample(state, &mut on_event);
+    on_event(Event::Frame(state));
+    let mut next_frame = schedule.frame_interval;
+    let outcome = loop {
+        if state.time >= schedule.end_time * (1.0 - 1e-12) {
+            break Outcome::Completed;
+        }
+        if stop.load(Ordering::Relaxed) {
+            break Outcome::Interrupted;
+        }
+        state.dt = state.dt.min(schedule.end_time - state.time);
+        if let Err(f) = solver::step(model, state) {
+            break Outcome::Failed(f);
+        }
+        if let Some(p) = progress {
+            p.step.store(state.step, Ordering::Relaxed);
+            p.time.store(state.time.to_bits(), Ordering::Relaxed);
+        }
+        if state.step % schedule.history_every == 0 {
+            sample(state, &mut on_event);
+        }
+        if state.time >= next_frame * (1.0 - 1e-12) && state.time < schedule.end_time * (1.0 - 1e-12) {
+            on_event(Event::Frame(state));
+            while next_frame <= state.time * (1.0 + 1e-12) {
+                next_frame += schedule.frame_interval;
+            }
+        }
+    };
+    if state.step % schedule.history_every != 0 {
+        sample(state, &mut on_event);
+    }
+    on_event(Event::Frame(state));
+    outcome
+}
+
+/// Progress shared by the worker with the main thread.
+#[derive(Debug, Default)]
+pub struct Progress {
+    /// Steps taken.
+    pub step: AtomicU64,
+    /// Simulated time, as f64 bits.
+    pub time: AtomicU64,
+}
+
+/// Options of a run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Worker threads for the solver.
+    pub threads: usize,
+    /// The `.rrd` to write.
+    pub output: PathBuf,
+    /// Also stream to a viewer on this machine.
+    pub live: bool,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// What a run did.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Steps taken.
+    pub steps: u64,
+    /// Simulated time reached (s).
+    pub time: f64,
+    /// Points (= nodes).
+    pub points: usize,
+    /// Wall-clock time of the step loop (s).
+    pub wall_seconds: f64,
+    /// Final energies.
+    pub energies: Energies,
+    /// Largest energy balance error seen in the samples.
+    pub max_balance_error: f64,
+    /// Frames written.
+    pub frames: usize,
+    /// Size of the recording (bytes).
+    pub bytes: u64,
+    /// Where it is.
+    pub path: PathBuf,
+}
+
+impl RunSummary {
+    /// Node-cycles per second of the step loop.
+    pub fn node_cycles_per_second(&self) -> f64 {
+        self.steps as f64 * self.points as f64 / self.wall_seconds.max(1e-9)
+    }
+}
+
+/// Why a run could not start or finish writing.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The scenario does not build.
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// The recording could not be written.
+    #[error(transparent)]
+    Record(#[from] record::RecordError),
+    /// The thread pool could not be made.
+    #[error("cannot start {threads} solver threads: {reason}")]
+    Threads {
+        /// Requested threads.
+        threads: usize,
+        /// Why not.
+        reason: String,
+    },
+}
+
+/// The series under `metrics/` that every run records.
+pub const ENERGY_SERIES: &[&str] = &[
+    "kinetic",
+    "internal",
+    "stabilization",
+    "viscous",
+    "external_work",
+    "contact",
+    "total",
+    "balance_error",
+];
+
+/// Runs a loaded scenario to its end (or Ctrl-C, or a failure), recording every frame.
+pub fn run_scenario(loaded: &Loaded, options: &RunOptions, stop: Arc<AtomicBool>) -> Result<RunSummary, RunError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.threads)
+        .build()
+        .map_err(|e| RunError::Threads {
+            threads: options.threads,
+            reason: e.to_string(),
+        })?;
+    let (model, state) = pool.install(|| loaded.build())?;
+    let setup = setup(loaded, &model, options);
+    let sink = if options.live {
+        Sink::FileAndLive(options.output.clone())
+    } else {
+        Sink::File(options.output.clone())
+    };
+    let (tx, rx) = crossbeam::channel::bounded::<Message>(FRAME_QUEUE);
+    let recorder = record::spawn(sink, setup, rx)?;
+    let schedule = Schedule {
+        end_time: loaded.scenario.end_time,
+        frame_interval: loaded.frame_interval(),
+        history_every: loaded.scenario.output.history_every,
+    };
+    let progress = Arc::new(Progress::default());
+    let points = model.points();
+    let worker = {
+        let progress = progress.clone();
+        let stop = stop.clone();
+        let tx = tx.clone();
+        std::thread::spawn(move || {
+            let mut state = state;
+            let start = Instant::now();
+            let mut max_error: f64 = 0.0;
+            let mut history = History::default();
+            let outcome = pool.install(|| {
+                drive(&model, &mut state, &schedule, &stop, Some(&progress), |event| match event {
+                    Event::Sample(s, e) => {
+                        max_error = max_error.max(e.balance_error());
+                        push_sample(&mut history, s, e);
+                    }
+                    Event::Frame(s) => {
+                        let frame = make_frame(&model, s, std::mem::take(&mut history));
+                        // A closed channel means the recorder died; its error is reported on join.
+                        let _ = tx.send(Message::Frame(frame));
+                    }
+                })
+            });
+            let wall = start.elapsed().as_secs_f64();
+            (outcome, state.step, state.time, state.energies(&model), max_error, wall)
+        })
+    };
+    let bar = options.progress.then(|| progress_bar(schedule.end_time));
+    while !worker.is_finished() {
+        std::thread::sleep(Duration::from_millis(100));
+        if let Some(bar) = &bar {
+            let step = progress.step.load(Ordering::Relaxed);
+            let time = f64::from_bits(progress.time.load(Ordering::Relaxed));
+            bar.set_position((time * 1e9) as u64);
+            bar.set_message(format!("step {step}"));
+        }
+    }
+    let (outcome, steps, time, energies, max_balance_error, wall_seconds) =
+        worker.join().expect("the solver thread does not panic");
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    let finish = vec![
+        ("status".to_string(), outcome_text(&outcome)),
+        ("steps".to_string(), steps.to_string()),
+        ("simulated time (s)".to_string(), format!("{time:.6e}")),
+        ("wall time (s)".to_string(), format!("{wall_seconds:.3}")),
+        ("energy balance error (max)".to_string(), format!("{max_balance_error:.3e}")),
+    ];
+    // The worker has ended, so this is the last message.
+    let _ = tx.send(Message::Finish { metadata: finish });
+    drop(tx);
+    let stats = recorder.join()?;
+    Ok(RunSummary {
+        outcome,
+        steps,
+        time,
+        points,
+        wall_seconds,
+        energies,
+        max_balance_error,
+        frames: stats.frames,
+        bytes: stats.bytes,
+        path: stats.path,
+    })
+}
+
+/// Text for an outcome.
+pub fn outcome_text(outcome: &Outcome) -> String {
+    match outcome {
+        Outcome::Completed => "completed".into(),
+        Outcome::Interrupted => "interrupted (Ctrl-C)".into(),
+        Outcome::Failed(f) => format!("numerical failure: {f}"),
+    }
+}
+
+fn progress_bar(end_time: f64) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new((end_time * 1e9) as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40.cyan/blue} {percent:>3}% of simulated time | {msg} | {per_sec} | ETA {eta}",
+        )
+        .expect("the template is valid"),
+    );
+    bar
+}
+
+fn push_sample(history: &mut History, state: &State, e: &Energies) {
+    let values = [
+        e.kinetic,
+        e.internal,
+        e.stabilization,
+        e.viscous,
+        e.external_work,
+        e.contact,
+        e.total(),
+        e.balance_error(),
+    ];
+    if history.series.is_empty() {
+        history.series = ENERGY_SERIES
+            .iter()
+            .map(|s| (format!("energy/{s}"), Vec::new()))
+            .chain(std::iter::once(("dt".to_string(), Vec::new())))
+            .collect();
+    }
+    history.steps.push(state.step as i64);
+    history.times.push(state.time);
+    for (k, v) in values.iter().enumerate() {
+        history.series[k].1.push(*v);
+    }
+    history.series[values.len()].1.push(state.dt);
+}
+
+/// An output frame of the current state.
+pub fn make_frame(model: &Model, state: &State, history: History) -> Frame {
+    Frame {
+        step: state.step,
+        time: state.time,
+        positions: state.x.iter().map(|x| [x.x as f32, x.y as f32, x.z as f32]).collect(),
+        fields: output::FIELDS
+            .iter()
+            .map(|f| (f.to_string(), output::point_field(model, state, f)))
+            .collect(),
+        history,
+    }
+}
+
+fn setup(loaded: &Loaded, model: &Model, options: &RunOptions) -> Setup {
+    let (lo, hi) = model.mesh.bounds();
+    let size = (hi - lo).norm();
+    let mut color_fields = vec![loaded.scenario.output.color.clone()];
+    color_fields.extend(output::FIELDS.iter().filter(|f| **f != color_fields[0]).map(|f| f.to_string()));
+    Setup {
+        app_id: "kcview".into(),
+        scenario_name: loaded.name.clone(),
+        scenario_text: loaded.text.clone(),
+        metadata: vec![
+            ("kcview version".into(), env!("CARGO_PKG_VERSION").into()),
+            ("scenario".into(), loaded.name.clone()),
+            ("source".into(), loaded.source.clone()),
+            ("method".into(), loaded.scenario.method.name().into()),
+            ("threads".into(), options.threads.to_string()),
+            ("points".into(), model.points().to_string()),
+            ("elements".into(), model.mesh.hexes.len().to_string()),
+            ("first time step (s)".into(), format!("{:.4e}", 0.0)),
+        ],
+        surface_triangles: model
+            .surface
+            .iter()
+            .flat_map(|f| [[f[0] as u32, f[1] as u32, f[2] as u32], [f[0] as u32, f[2] as u32, f[3] as u32]])
+            .collect(),
+        point_radii: model
+            .integration
+            .volume
+            .iter()
+            .map(|v| (0.5 * v.cbrt()) as f32)
+            .collect(),
+        material_ids: model.point_material.clone(),
+        material_names: loaded.scenario.material.iter().map(|m| m.name().to_string()).collect(),
+        walls: model
+            .conditions
+            .walls
+            .iter()
+            .map(|w| Wall {
+                point: [w.point.x as f32, w.point.y as f32, w.point.z as f32],
+                normal: [w.normal.x as f32, w.normal.y as f32, w.normal.z as f32],
+                half_size: size as f32,
+            })
+            .collect(),
+        color_fields,
+        energy_series: ENERGY_SERIES.iter().map(|s| s.to_string()).collect(),
+    }
+}
+
+/// The end-of-run summary a user reads.
+pub fn summary_text(s: &RunSummary) -> String {
+    let e = &s.energies;
+    let mut out = String::new();
+    out += &format!("\n{}\n", outcome_text(&s.outcome));
+    out += &format!(
+        "  steps {}   simulated {:.4e} s   wall {:.2} s   {:.3e} node-cycles/s ({:.3} µs per node-cycle)\n",
+        s.steps,
+        s.time,
+        s.wall_seconds,
+        s.node_cycles_per_second(),
+        1e6 / s.node_cycles_per_second().max(1e-30)
+    );
+    out += &format!(
+        "  energy (J): kinetic {:.4}  internal {:.4}  stabilization {:.4}  viscous {:.4}  contact {:.4}  external work {:.4}\n",
+        e.kinetic, e.internal, e.stabilization, e.viscous, e.contact, e.external_work
+    );
+    out += &format!(
+        "  energy balance error: {:.3e} at the end, {:.3e} at most\n",
+        e.balance_error(),
+        s.max_balance_error
+    );
+    out += &format!(
+        "  recording: {} ({} frames, {:.1} MiB)\n  view it:   rerun {}\n",
+        s.path.display(),
+        s.frames,
+        s.bytes as f64 / (1024.0 * 1024.0),
+        s.path.display()
+    );
+    out
+}

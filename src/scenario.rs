@@ -1,0 +1,1117 @@
+//! Scenario files (TOML): the schema, loading with `--set` overrides, validation, and
+//! building the [`Model`] and initial [`State`].
+//!
+//! Every table refuses unknown fields. Every error names the file, the field and the reason.
+//! The built-in scenarios (the files in `scenarios/`) are embedded in the binary.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::bc::{Conditions, Kinematic, LoadCurve, Pressure, RigidWall};
+use crate::material::{Elastic, Hardening, Material, Plastic};
+use crate::mesh::{Axis, Mesh};
+use crate::solver::{Controls, Failure, Model, State};
+use crate::Vec3;
+
+/// The built-in scenarios: (name, TOML text).
+pub const BUILT_IN: &[(&str, &str)] = &[
+    ("elastic-bar", include_str!("../scenarios/elastic-bar.toml")),
+    ("taylor-bar", include_str!("../scenarios/taylor-bar.toml")),
+];
+
+/// A scenario file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name of the scenario (default: the file stem).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// One line saying what the scenario shows.
+    #[serde(default)]
+    pub description: String,
+    /// The method: "fe", "rk" or "coupled" (default "fe").
+    #[serde(default)]
+    pub method: Method,
+    /// End time (s).
+    pub end_time: f64,
+    /// Initial temperature of the body (K, default 293).
+    #[serde(default = "default_temperature")]
+    pub initial_temperature: f64,
+    /// Output cadence.
+    #[serde(default)]
+    pub output: Output,
+    /// Solver controls.
+    #[serde(default)]
+    pub solver: SolverSection,
+    /// The mesh.
+    pub mesh: MeshSection,
+    /// The materials.
+    pub material: Vec<MaterialSection>,
+    /// Conditions and loads.
+    #[serde(default)]
+    pub condition: Vec<ConditionSection>,
+}
+
+fn default_temperature() -> f64 {
+    293.0
+}
+
+/// The discretization method.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Finite elements everywhere (R ≡ 0).
+    #[default]
+    Fe,
+    /// Reproducing-kernel particles everywhere (R ≡ 1).
+    Rk,
+    /// FE converting to RK where the material fails.
+    Coupled,
+}
+
+impl Method {
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Fe => "fe",
+            Method::Rk => "rk",
+            Method::Coupled => "coupled",
+        }
+    }
+}
+
+/// Output cadence.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// Simulated time between frames (s; default: end_time / 100).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interval: Option<f64>,
+    /// Steps between samples of the energy and time-step histories (default 10).
+    #[serde(default = "default_history_every")]
+    pub history_every: u64,
+    /// The per-point field that colours the points (default "plastic_strain"); one of
+    /// [`crate::output::FIELDS`].
+    #[serde(default = "default_color")]
+    pub color: String,
+}
+
+fn default_history_every() -> u64 {
+    10
+}
+fn default_color() -> String {
+    "plastic_strain".into()
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Output {
+            interval: None,
+            history_every: default_history_every(),
+            color: default_color(),
+        }
+    }
+}
+
+/// Solver controls; see [`Controls`] for what each does.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSection {
+    /// Safety factor on the stable time step (default 0.9).
+    pub time_step_safety: f64,
+    /// Linear bulk-viscosity coefficient (default 0.06).
+    pub bulk_viscosity_linear: f64,
+    /// Quadratic bulk-viscosity coefficient (default 1.5).
+    pub bulk_viscosity_quadratic: f64,
+    /// Stabilization factor α of the nodal integration (default 1.0).
+    pub stabilization: f64,
+}
+
+impl Default for SolverSection {
+    fn default() -> Self {
+        let c = Controls::default();
+        SolverSection {
+            time_step_safety: c.time_step_safety,
+            bulk_viscosity_linear: c.bulk_linear,
+            bulk_viscosity_quadratic: c.bulk_quadratic,
+            stabilization: c.stabilization,
+        }
+    }
+}
+
+/// The mesh generator and its parameters (lengths in m).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum MeshSection {
+    /// A box from `origin` to `origin + size`.
+    Block {
+        /// Lower corner (default [0, 0, 0]).
+        #[serde(default)]
+        origin: [f64; 3],
+        /// Edge lengths.
+        size: [f64; 3],
+        /// Elements along x, y, z.
+        divisions: [usize; 3],
+        /// Name of the body's material.
+        material: String,
+    },
+    /// A solid cylinder along +z from z = 0, O-grid layout (see [`Mesh::cylinder`]).
+    Cylinder {
+        /// Radius.
+        radius: f64,
+        /// Length.
+        length: f64,
+        /// Elements across the radius.
+        radial_divisions: usize,
+        /// Elements along the axis.
+        axial_divisions: usize,
+        /// Only the quarter x ≥ 0, y ≥ 0 (default false).
+        #[serde(default)]
+        quarter: bool,
+        /// Name of the body's material.
+        material: String,
+    },
+}
+
+/// A material (SI units).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum MaterialSection {
+    /// Linear elastic.
+    Elastic {
+        /// Name the mesh refers to.
+        name: String,
+        /// ρ₀ (kg/m³).
+        density: f64,
+        /// E (Pa).
+        youngs_modulus: f64,
+        /// ν.
+        poisson_ratio: f64,
+    },
+    /// J2 plasticity with linear hardening given by the tangent modulus of the bilinear
+    /// uniaxial curve.
+    J2 {
+        /// Name the mesh refers to.
+        name: String,
+        /// ρ₀ (kg/m³).
+        density: f64,
+        /// E (Pa).
+        youngs_modulus: f64,
+        /// ν.
+        poisson_ratio: f64,
+        /// Initial yield stress (Pa).
+        yield_stress: f64,
+        /// Tangent modulus E_t (Pa), 0 ≤ E_t < E.
+        tangent_modulus: f64,
+    },
+    /// J2 plasticity with Johnson–Cook hardening and adiabatic heating.
+    JohnsonCook {
+        /// Name the mesh refers to.
+        name: String,
+        /// ρ₀ (kg/m³).
+        density: f64,
+        /// E (Pa).
+        youngs_modulus: f64,
+        /// ν.
+        poisson_ratio: f64,
+        /// A (Pa).
+        a: f64,
+        /// B (Pa).
+        b: f64,
+        /// n.
+        n: f64,
+        /// C.
+        c: f64,
+        /// m.
+        m: f64,
+        /// Melting temperature (K).
+        melt_temperature: f64,
+        /// Room temperature (K, default 293).
+        #[serde(default = "default_temperature")]
+        room_temperature: f64,
+        /// Reference strain rate (1/s, default 1).
+        #[serde(default = "default_rate")]
+        reference_strain_rate: f64,
+        /// Specific heat c_v (J/kg K).
+        specific_heat: f64,
+        /// Fraction of plastic work turned into heat (default 0.9).
+        #[serde(default = "default_taylor_quinney")]
+        taylor_quinney: f64,
+    },
+}
+
+fn default_rate() -> f64 {
+    1.0
+}
+fn default_taylor_quinney() -> f64 {
+    0.9
+}
+
+/// A set of nodes (or of boundary faces whose nodes all belong to it), by one geometric
+/// predicate on the reference coordinates: `{ all = true }`, `{ plane = "z", at = 0.0 }`
+/// (within `tolerance`, default 1e-6 of the body's size) or `{ min = [..], max = [..] }`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Selection {
+    /// Every node.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub all: Option<bool>,
+    /// The axis normal to the plane.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plane: Option<Axis>,
+    /// The plane's coordinate along `plane` (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub at: Option<f64>,
+    /// Lower corner of a box.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min: Option<[f64; 3]>,
+    /// Upper corner of a box.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max: Option<[f64; 3]>,
+    /// Distance within which a node is on the plane or in the box (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<f64>,
+}
+
+/// Velocity components, each optional (m/s).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Components {
+    /// x component.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x: Option<f64>,
+    /// y component.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y: Option<f64>,
+    /// z component.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z: Option<f64>,
+}
+
+/// A condition or load.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ConditionSection {
+    /// Zero velocity in the given components (default all).
+    Fixed {
+        /// The nodes.
+        nodes: Selection,
+        /// Fixed components (default ["x", "y", "z"]).
+        #[serde(default = "all_axes")]
+        components: Vec<Axis>,
+    },
+    /// Prescribed velocity components, times a load curve.
+    Velocity {
+        /// The nodes.
+        nodes: Selection,
+        /// The prescribed components (m/s).
+        velocity: Components,
+        /// Load curve [[t, factor], ...] (default: constant 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        curve: Option<Vec<[f64; 2]>>,
+    },
+    /// A symmetry plane normal to `axis` at `at`: the normal velocity is zero there.
+    Symmetry {
+        /// Normal of the plane.
+        axis: Axis,
+        /// Position of the plane (m, default 0).
+        #[serde(default)]
+        at: f64,
+    },
+    /// Initial velocity.
+    InitialVelocity {
+        /// The nodes (default all).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        nodes: Option<Selection>,
+        /// Velocity (m/s).
+        velocity: [f64; 3],
+    },
+    /// A fixed, frictionless rigid plane.
+    RigidWall {
+        /// A point of the plane (m).
+        point: [f64; 3],
+        /// Normal pointing towards the body.
+        normal: [f64; 3],
+    },
+    /// Pressure on boundary faces (positive pushes into the body), times a load curve.
+    Pressure {
+        /// Faces whose nodes all lie in this selection.
+        faces: Selection,
+        /// Pressure (Pa).
+        pressure: f64,
+        /// Load curve [[t, factor], ...] (default: constant 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        curve: Option<Vec<[f64; 2]>>,
+    },
+}
+
+fn all_axes() -> Vec<Axis> {
+    vec![Axis::X, Axis::Y, Axis::Z]
+}
+
+/// Why a scenario could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("{file}: cannot read the file: {reason}")]
+    Read {
+        /// The file.
+        file: String,
+        /// The reason.
+        reason: String,
+    },
+    /// Neither a built-in scenario nor a file.
+    #[error("'{name}' is neither a built-in scenario ({known}) nor a file")]
+    Unknown {
+        /// What was asked for.
+        name: String,
+        /// The built-in names.
+        known: String,
+    },
+    /// A field is missing, unknown or has a bad value.
+    #[error("{file}: {field}: {reason}")]
+    Invalid {
+        /// The file (and the overrides, if any).
+        file: String,
+        /// The field path, e.g. `material[0].density`.
+        field: String,
+        /// The reason.
+        reason: String,
+    },
+}
+
+/// A scenario ready to build: its parsed form, the effective TOML text (overrides applied)
+/// and where it came from.
+#[derive(Clone, Debug)]
+pub struct Loaded {
+    /// The parsed, validated scenario.
+    pub scenario: Scenario,
+    /// Its name.
+    pub name: String,
+    /// The effective scenario as TOML (recorded with the run).
+    pub text: String,
+    /// Where it came from, for messages.
+    pub source: String,
+}
+
+/// Finds a built-in scenario by name or reads a file, applies `overrides` ("key.path=value")
+/// and validates the result.
+pub fn load(name_or_file: &str, overrides: &[String]) -> Result<Loaded, ScenarioError> {
+    if let Some((name, text)) = BUILT_IN.iter().find(|(n, _)| *n == name_or_file) {
+        return parse(
+            text,
+            &format!("built-in scenario '{name}'"),
+            name,
+            overrides,
+        );
+    }
+    let path = PathBuf::from(name_or_file);
+    if !path.exists() {
+        return Err(ScenarioError::Unknown {
+            name: name_or_file.into(),
+            known: BUILT_IN
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
+    }
+    load_file(&path, overrides)
+}
+
+/// Reads and validates a scenario file.
+pub fn load_file(path: &Path, overrides: &[String]) -> Result<Loaded, ScenarioError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Read {
+        file: file.clone(),
+        reason: e.to_string(),
+    })?;
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scenario".into());
+    parse(&text, &file, &stem, overrides)
+}
+
+/// Parses, overrides and validates scenario text; `source` names it in messages.
+pub fn parse(
+    text: &str,
+    source: &str,
+    default_name: &str,
+    overrides: &[String],
+) -> Result<Loaded, ScenarioError> {
+    let scenario = deserialize(text, source)?;
+    let (scenario, text, source) = if overrides.is_empty() {
+        (scenario, text.to_string(), source.to_string())
+    } else {
+        let mut table: toml::Table =
+            toml::from_str(text).map_err(|e| invalid(source, "", e.message()))?;
+        for o in overrides {
+            apply_override(&mut table, o).map_err(|reason| ScenarioError::Invalid {
+                file: "--set".into(),
+                field: o.clone(),
+                reason,
+            })?;
+        }
+        let with = format!("{source} with --set {}", overrides.join(" --set "));
+        let effective = toml::to_string(&table).map_err(|e| invalid(&with, "", &e.to_string()))?;
+        (deserialize(&effective, &with)?, effective, with)
+    };
+    validate(&scenario, &source)?;
+    let name = scenario
+        .name
+        .clone()
+        .unwrap_or_else(|| default_name.to_string());
+    Ok(Loaded {
+        scenario,
+        name,
+        text,
+        source,
+    })
+}
+
+fn invalid(file: &str, field: &str, reason: &str) -> ScenarioError {
+    ScenarioError::Invalid {
+        file: file.into(),
+        field: if field.is_empty() {
+            "(document)".into()
+        } else {
+            field.into()
+        },
+        reason: reason.into(),
+    }
+}
+
+/// Deserializes with the path of the offending field and the line of the error.
+fn deserialize(text: &str, source: &str) -> Result<Scenario, ScenarioError> {
+    let de = toml::Deserializer::new(text);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let line = inner
+            .span()
+            .map(|s| {
+                format!(
+                    " (line {})",
+                    text[..s.start.min(text.len())].lines().count().max(1)
+                )
+            })
+            .unwrap_or_default();
+        let field = if path == "." { String::new() } else { path };
+        invalid(source, &field, &format!("{}{line}", inner.message().trim()))
+    })
+}
+
+/// Sets `key.path=value` in a TOML table; numeric path segments index arrays
+/// (`material.0.density` or `material[0].density`).
+fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), String> {
+    let (key, value) = assignment
+        .split_once('=')
+        .ok_or_else(|| "expected key.path=value".to_string())?;
+    let value_text = value.trim();
+    let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {value_text}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value_text.to_string()));
+    let key = key.trim().replace('[', ".").replace(']', "");
+    let segments: Vec<&str> = key.split('.').collect();
+    if segments.iter().any(|s| s.is_empty()) {
+        return Err("empty segment in the key path".into());
+    }
+    let mut root = toml::Value::Table(std::mem::take(table));
+    let result = set_path(&mut root, &segments, value);
+    if let toml::Value::Table(t) = root {
+        *table = t;
+    }
+    result
+}
+
+fn set_path(node: &mut toml::Value, segments: &[&str], value: toml::Value) -> Result<(), String> {
+    let Some((seg, rest)) = segments.split_first() else {
+        *node = value;
+        return Ok(());
+    };
+    let child = match node {
+        toml::Value::Table(t) => t
+            .entry(seg.to_string())
+            .or_insert_with(|| toml::Value::Table(Default::default())),
+        toml::Value::Array(a) => {
+            let i: usize = seg
+                .parse()
+                .map_err(|_| format!("'{seg}' indexes an array: expected a number"))?;
+            let len = a.len();
+            a.get_mut(i)
+                .ok_or_else(|| format!("index {i} is past the end of an array of {len}"))?
+        }
+        _ => return Err(format!("'{seg}' goes inside a value that is not a table")),
+    };
+    set_path(child, rest, value)
+}
+
+/// Checks every value that the schema alone cannot.
+pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
+    let bad = |field: &str, reason: String| Err(invalid(file, field, &reason));
+    match s.method {
+        Method::Fe => {}
+        Method::Rk | Method::Coupled => {
+            return bad(
+                "method",
+                format!(
+                    "method \"{}\" is not available in this version: RK particles and the FE→RK coupling are not implemented yet; use \"fe\"",
+                    s.method.name()
+                ),
+            )
+        }
+    }
+    positive(file, "end_time", s.end_time)?;
+    if let Some(dt) = s.output.interval {
+        positive(file, "output.interval", dt)?;
+    }
+    if s.output.history_every == 0 {
+        return bad("output.history_every", "must be at least 1".into());
+    }
+    if !crate::output::FIELDS.contains(&s.output.color.as_str()) {
+        return bad(
+            "output.color",
+            format!(
+                "unknown field '{}'; one of {}",
+                s.output.color,
+                crate::output::FIELDS.join(", ")
+            ),
+        );
+    }
+    positive(file, "initial_temperature", s.initial_temperature)?;
+    let sv = &s.solver;
+    if !(sv.time_step_safety > 0.0 && sv.time_step_safety <= 1.0) {
+        return bad(
+            "solver.time_step_safety",
+            format!("must be in (0, 1], got {}", sv.time_step_safety),
+        );
+    }
+    non_negative(
+        file,
+        "solver.bulk_viscosity_linear",
+        sv.bulk_viscosity_linear,
+    )?;
+    non_negative(
+        file,
+        "solver.bulk_viscosity_quadratic",
+        sv.bulk_viscosity_quadratic,
+    )?;
+    non_negative(file, "solver.stabilization", sv.stabilization)?;
+    if s.material.is_empty() {
+        return bad("material", "at least one [[material]] is needed".into());
+    }
+    for (k, m) in s.material.iter().enumerate() {
+        let f = |name: &str| format!("material[{k}].{name}");
+        let name = material_name(m);
+        if s.material[..k].iter().any(|o| material_name(o) == name) {
+            return bad(
+                &f("name"),
+                format!("a material named '{name}' is already defined"),
+            );
+        }
+        let elastic = material_elastic(m);
+        positive(file, &f("density"), elastic.density)?;
+        positive(file, &f("youngs_modulus"), elastic.youngs_modulus)?;
+        if !(elastic.poisson_ratio > -1.0 && elastic.poisson_ratio < 0.5) {
+            return bad(
+                &f("poisson_ratio"),
+                format!("must be in (-1, 0.5), got {}", elastic.poisson_ratio),
+            );
+        }
+        match m {
+            MaterialSection::Elastic { .. } => {}
+            MaterialSection::J2 {
+                yield_stress,
+                tangent_modulus,
+                youngs_modulus,
+                ..
+            } => {
+                positive(file, &f("yield_stress"), *yield_stress)?;
+                if !(*tangent_modulus >= 0.0 && tangent_modulus < youngs_modulus) {
+                    return bad(
+                        &f("tangent_modulus"),
+                        format!("must be in [0, youngs_modulus), got {tangent_modulus}"),
+                    );
+                }
+            }
+            MaterialSection::JohnsonCook {
+                a,
+                b,
+                n,
+                c,
+                m,
+                melt_temperature,
+                room_temperature,
+                reference_strain_rate,
+                specific_heat,
+                taylor_quinney,
+                ..
+            } => {
+                positive(file, &f("a"), *a)?;
+                non_negative(file, &f("b"), *b)?;
+                positive(file, &f("n"), *n)?;
+                non_negative(file, &f("c"), *c)?;
+                positive(file, &f("m"), *m)?;
+                positive(file, &f("room_temperature"), *room_temperature)?;
+                if !(melt_temperature > room_temperature) {
+                    return bad(
+                        &f("melt_temperature"),
+                        format!("must exceed room_temperature ({room_temperature} K), got {melt_temperature}"),
+                    );
+                }
+                positive(file, &f("reference_strain_rate"), *reference_strain_rate)?;
+                positive(file, &f("specific_heat"), *specific_heat)?;
+                if !(0.0..=1.0).contains(taylor_quinney) {
+                    return bad(
+                        &f("taylor_quinney"),
+                        format!("must be in [0, 1], got {taylor_quinney}"),
+                    );
+                }
+            }
+        }
+    }
+    let material = match &s.mesh {
+        MeshSection::Block {
+            size,
+            divisions,
+            material,
+            ..
+        } => {
+            for (a, v) in size.iter().enumerate() {
+                positive(file, &format!("mesh.size[{a}]"), *v)?;
+            }
+            if divisions.contains(&0) {
+                return bad("mesh.divisions", "every division must be at least 1".into());
+            }
+            material
+        }
+        MeshSection::Cylinder {
+            radius,
+            length,
+            radial_divisions,
+            axial_divisions,
+            material,
+            ..
+        } => {
+            positive(file, "mesh.radius", *radius)?;
+            positive(file, "mesh.length", *length)?;
+            if *radial_divisions < 2 {
+                return bad(
+                    "mesh.radial_divisions",
+                    format!("must be at least 2, got {radial_divisions}"),
+                );
+            }
+            if *axial_divisions == 0 {
+                return bad("mesh.axial_divisions", "must be at least 1".into());
+            }
+            material
+        }
+    };
+    if !s.material.iter().any(|m| material_name(m) == material) {
+        return bad(
+            "mesh.material",
+            format!(
+                "no material named '{material}' (defined: {})",
+                s.material
+                    .iter()
+                    .map(material_name)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        );
+    }
+    for (k, c) in s.condition.iter().enumerate() {
+        let f = |name: &str| format!("condition[{k}].{name}");
+        match c {
+            ConditionSection::Fixed { nodes, .. } => check_selection(file, &f("nodes"), nodes)?,
+            ConditionSection::Velocity {
+                nodes,
+                velocity,
+                curve,
+            } => {
+                check_selection(file, &f("nodes"), nodes)?;
+                if velocity.x.is_none() && velocity.y.is_none() && velocity.z.is_none() {
+                    return bad(&f("velocity"), "give at least one of x, y, z".into());
+                }
+                check_curve(file, &f("curve"), curve)?;
+            }
+            ConditionSection::Symmetry { .. } => {}
+            ConditionSection::InitialVelocity { nodes, .. } => {
+                if let Some(nodes) = nodes {
+                    check_selection(file, &f("nodes"), nodes)?;
+                }
+            }
+            ConditionSection::RigidWall { normal, .. } => {
+                if Vec3::from(*normal).norm() == 0.0 {
+                    return bad(&f("normal"), "must not be zero".into());
+                }
+            }
+            ConditionSection::Pressure { faces, curve, .. } => {
+                check_selection(file, &f("faces"), faces)?;
+                check_curve(file, &f("curve"), curve)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn positive(file: &str, field: &str, v: f64) -> Result<(), ScenarioError> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(file, field, &format!("must be positive, got {v}")))
+    }
+}
+
+fn non_negative(file: &str, field: &str, v: f64) -> Result<(), ScenarioError> {
+    if v >= 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(
+            file,
+            field,
+            &format!("must not be negative, got {v}"),
+        ))
+    }
+}
+
+fn check_selection(file: &str, field: &str, s: &Selection) -> Result<(), ScenarioError> {
+    let forms = [
+        s.all.is_some(),
+        s.plane.is_some(),
+        s.min.is_some() || s.max.is_some(),
+    ];
+    if forms.iter().filter(|f| **f).count() != 1 {
+        return Err(invalid(
+            file,
+            field,
+            "give exactly one of `all = true`, `plane = \"x|y|z\"` (with `at`), or `min`/`max`",
+        ));
+    }
+    if s.at.is_some() && s.plane.is_none() {
+        return Err(invalid(file, field, "`at` belongs with `plane`"));
+    }
+    if (s.min.is_some() || s.max.is_some()) && (s.min.is_none() || s.max.is_none()) {
+        return Err(invalid(file, field, "a box needs both `min` and `max`"));
+    }
+    if s.all == Some(false) {
+        return Err(invalid(file, field, "`all = false` selects nothing"));
+    }
+    if let Some(t) = s.tolerance {
+        positive(file, &format!("{field}.tolerance"), t)?;
+    }
+    Ok(())
+}
+
+fn check_curve(file: &str, field: &str, c: &Option<Vec<[f64; 2]>>) -> Result<(), ScenarioError> {
+    let Some(points) = c else { return Ok(()) };
+    if points.is_empty() {
+        return Err(invalid(
+            file,
+            field,
+            "a load curve needs at least one [t, value] pair",
+        ));
+    }
+    if points.windows(2).any(|w| !(w[1][0] > w[0][0])) {
+        return Err(invalid(file, field, "times must increase strictly"));
+    }
+    Ok(())
+}
+
+fn material_name(m: &MaterialSection) -> &str {
+    m.name()
+}
+
+impl MaterialSection {
+    /// The name the mesh refers to.
+    pub fn name(&self) -> &str {
+        match self {
+            MaterialSection::Elastic { name, .. }
+            | MaterialSection::J2 { name, .. }
+            | MaterialSection::JohnsonCook { name, .. } => name,
+        }
+    }
+}
+
+fn material_elastic(m: &MaterialSection) -> Elastic {
+    match *m {
+        MaterialSection::Elastic {
+            density,
+            youngs_modulus,
+            poisson_ratio,
+            ..
+        }
+        | MaterialSection::J2 {
+            density,
+            youngs_modulus,
+            poisson_ratio,
+            ..
+        }
+        | MaterialSection::JohnsonCook {
+            density,
+            youngs_modulus,
+            poisson_ratio,
+            ..
+        } => Elastic {
+            density,
+            youngs_modulus,
+            poisson_ratio,
+        },
+    }
+}
+
+impl MaterialSection {
+    /// The material model.
+    pub fn material(&self) -> Material {
+        let elastic = material_elastic(self);
+        match *self {
+            MaterialSection::Elastic { .. } => Material::Elastic(elastic),
+            MaterialSection::J2 {
+                yield_stress,
+                tangent_modulus,
+                ..
+            } => Material::Plastic(Plastic {
+                elastic,
+                hardening: Hardening::Linear {
+                    yield_stress,
+                    tangent_modulus,
+                },
+            }),
+            MaterialSection::JohnsonCook {
+                a,
+                b,
+                n,
+                c,
+                m,
+                melt_temperature,
+                room_temperature,
+                reference_strain_rate,
+                specific_heat,
+                taylor_quinney,
+                ..
+            } => Material::Plastic(Plastic {
+                elastic,
+                hardening: Hardening::JohnsonCook {
+                    a,
+                    b,
+                    n,
+                    c,
+                    m,
+                    melt_temperature,
+                    room_temperature,
+                    reference_strain_rate,
+                    specific_heat,
+                    taylor_quinney,
+                },
+            }),
+        }
+    }
+}
+
+impl Selection {
+    /// The predicate on reference coordinates; `size` (the body's bounding-box diagonal) sets
+    /// the default tolerance.
+    fn predicate(&self, size: f64) -> impl Fn(&Vec3) -> bool + '_ {
+        let tol = self.tolerance.unwrap_or(1e-6 * size);
+        move |x: &Vec3| {
+            if self.all == Some(true) {
+                true
+            } else if let Some(axis) = self.plane {
+                (x[axis.index()] - self.at.unwrap_or(0.0)).abs() <= tol
+            } else {
+                let (lo, hi) = (self.min.unwrap_or_default(), self.max.unwrap_or_default());
+                (0..3).all(|a| x[a] >= lo[a] - tol && x[a] <= hi[a] + tol)
+            }
+        }
+    }
+}
+
+impl Loaded {
+    /// Output interval between frames (s).
+    pub fn frame_interval(&self) -> f64 {
+        self.scenario
+            .output
+            .interval
+            .unwrap_or(self.scenario.end_time / 100.0)
+    }
+
+    /// The mesh of the scenario.
+    pub fn mesh(&self) -> Mesh {
+        match &self.scenario.mesh {
+            MeshSection::Block {
+                origin,
+                size,
+                divisions,
+                ..
+            } => Mesh::block(Vec3::from(*origin), Vec3::from(*size), *divisions),
+            MeshSection::Cylinder {
+                radius,
+                length,
+                radial_divisions,
+                axial_divisions,
+                quarter,
+                ..
+            } => Mesh::cylinder(
+                *radius,
+                *length,
+                *radial_divisions,
+                *axial_divisions,
+                *quarter,
+            ),
+        }
+    }
+
+    /// Builds the model and the initial state. A selection that picks no node is an error
+    /// naming its field.
+    pub fn build(&self) -> Result<(Model, State), BuildError> {
+        self.build_with_mesh(self.mesh())
+    }
+
+    /// Builds the model and the initial state on a given mesh (used by tests that distort it).
+    pub fn build_with_mesh(&self, mesh: Mesh) -> Result<(Model, State), BuildError> {
+        let s = &self.scenario;
+        let file = self.source.as_str();
+        let (lo, hi) = mesh.bounds();
+        let size = (hi - lo).norm();
+        let body_material = match &s.mesh {
+            MeshSection::Block { material, .. } | MeshSection::Cylinder { material, .. } => {
+                material
+            }
+        };
+        let materials: Vec<Material> = s.material.iter().map(MaterialSection::material).collect();
+        let index = s
+            .material
+            .iter()
+            .position(|m| material_name(m) == body_material)
+            .expect("validated: the mesh material exists") as u16;
+        let point_material = vec![index; mesh.nodes.len()];
+        let mut conditions = Conditions::default();
+        let mut velocity = vec![Vec3::zeros(); mesh.nodes.len()];
+        let nodes_of = |field: String, sel: &Selection| -> Result<Vec<usize>, BuildError> {
+            let nodes = mesh.select_nodes(sel.predicate(size));
+            if nodes.is_empty() {
+                return Err(BuildError::Scenario(invalid(
+                    file,
+                    &field,
+                    "selects no node of the mesh",
+                )));
+            }
+            Ok(nodes)
+        };
+        let curve = |c: &Option<Vec<[f64; 2]>>| {
+            c.as_ref()
+                .map(|p| LoadCurve::new(p.iter().map(|q| (q[0], q[1])).collect()))
+                .unwrap_or_else(LoadCurve::constant)
+        };
+        for (k, c) in s.condition.iter().enumerate() {
+            let f = |name: &str| format!("condition[{k}].{name}");
+            match c {
+                ConditionSection::Fixed { nodes, components } => {
+                    let mut mask = [false; 3];
+                    for a in components {
+                        mask[a.index()] = true;
+                    }
+                    conditions.kinematic.push(Kinematic {
+                        nodes: nodes_of(f("nodes"), nodes)?,
+                        components: mask,
+                        velocity: Vec3::zeros(),
+                        curve: LoadCurve::constant(),
+                    });
+                }
+                ConditionSection::Velocity {
+                    nodes,
+                    velocity: v,
+                    curve: c,
+                } => {
+                    let parts = [v.x, v.y, v.z];
+                    conditions.kinematic.push(Kinematic {
+                        nodes: nodes_of(f("nodes"), nodes)?,
+                        components: parts.map(|p| p.is_some()),
+                        velocity: Vec3::from(parts.map(|p| p.unwrap_or(0.0))),
+                        curve: curve(c),
+                    });
+                }
+                ConditionSection::Symmetry { axis, at } => {
+                    let sel = Selection {
+                        plane: Some(*axis),
+                        at: Some(*at),
+                        ..Default::default()
+                    };
+                    let mut mask = [false; 3];
+                    mask[axis.index()] = true;
+                    conditions.kinematic.push(Kinematic {
+                        nodes: nodes_of(f("at"), &sel)?,
+                        components: mask,
+                        velocity: Vec3::zeros(),
+                        curve: LoadCurve::constant(),
+                    });
+                }
+                ConditionSection::InitialVelocity { nodes, velocity: v } => {
+                    let picked = match nodes {
+                        Some(sel) => nodes_of(f("nodes"), sel)?,
+                        None => (0..mesh.nodes.len()).collect(),
+                    };
+                    for i in picked {
+                        velocity[i] = Vec3::from(*v);
+                    }
+                }
+                ConditionSection::RigidWall { point, normal } => conditions.walls.push(RigidWall {
+                    point: Vec3::from(*point),
+                    normal: Vec3::from(*normal).normalize(),
+                }),
+                ConditionSection::Pressure {
+                    faces,
+                    pressure,
+                    curve: c,
+                } => {
+                    let picked = mesh.select_faces(faces.predicate(size));
+                    if picked.is_empty() {
+                        return Err(BuildError::Scenario(invalid(
+                            file,
+                            &f("faces"),
+                            "selects no boundary face",
+                        )));
+                    }
+                    conditions.pressures.push(Pressure {
+                        faces: picked,
+                        pressure: *pressure,
+                        curve: curve(c),
+                    });
+                }
+            }
+        }
+        let controls = Controls {
+            time_step_safety: s.solver.time_step_safety,
+            bulk_linear: s.solver.bulk_viscosity_linear,
+            bulk_quadratic: s.solver.bulk_viscosity_quadratic,
+            stabilization: s.solver.stabilization,
+            end_time: s.end_time,
+            ..Controls::default()
+        };
+        let model = Model::new(
+            mesh,
+            materials,
+            point_material,
+            conditions,
+            controls,
+            s.initial_temperature,
+        )
+        .map_err(|e| BuildError::Scenario(invalid(file, "mesh", &e.to_string())))?;
+        let state = State::new(&model, velocity)?;
+        Ok((model, state))
+    }
+}
+
+/// Why a model could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    /// The scenario does not describe a usable model.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The initial state is already numerically broken.
+    #[error("the initial state fails: {0}")]
+    Failure(#[from] Failure),
+}

@@ -1,0 +1,706 @@
+//! The explicit central-difference solver: [`Model`] (what a run does not change), [`State`]
+//! (what it does), and [`step`], which advances the state by one time step.
+//!
+//! # One step (Belytschko, Liu & Moran, Nonlinear Finite Elements, Box 6.1)
+//!
+//! With x^n, v^{n−½} and the net nodal force f^n = f_ext^n − f_int^n known:
+//!
+//! 1. v^{n+½} = v^{n−½} + Δt^n M⁻¹ f^n, Δt^n = ½ (Δt^{n−½} + Δt^{n+½});
+//! 2. kinematic conditions (fixed, prescribed velocity at t^{n+½}, symmetry) overwrite their
+//!    components; rigid walls remove the normal velocity that would carry a node through them
+//!    (kinematic contact, as LS-DYNA's planar rigid wall);
+//! 3. x^{n+1} = x^n + Δt^{n+½} v^{n+½};
+//! 4. at every point: F, Ḟ from the stencils, L = Ḟ F_{n+½}⁻¹, D, W; the material updates the
+//!    Cauchy stress; bulk viscosity adds −q 1; P = J σ F⁻ᵀ; then the stabilization
+//!    ([`crate::integration`]) and the gather of f_int^{n+1};
+//! 5. the next time step from the deformed elements.
+//!
+//! # Time step
+//!
+//! Δt = s · min_e L_e / (Q + √(Q² + c²)), Q = C_L c + C_Q L_e max(0, −tr D) (the bulk
+//! viscosity's effect, as in the LS-DYNA theory manual), L_e = V_e / A_max the element's
+//! volume over its largest face, c = √((λ + 2μ)/ρ) at the current density. The safety factor
+//! s defaults to 0.9 (see [`Controls::time_step_safety`] for the measurement).
+//!
+//! # Bulk viscosity
+//!
+//! q = ρ L (C_Q L (tr D)² − C_L c tr D) for tr D < 0, else 0 (von Neumann–Richtmyer quadratic
+//! plus Landshoff linear term), L = L₀ J^⅓ the point's current length.
+//!
+//! # Energy balance
+//!
+//! Internal energy is the stress power Σ V J ½(σⁿ + σⁿ⁺¹) : D Δt at the points (independent of
+//! the forces); stabilization energy is the potential Ψ_stab; viscous energy the work of q;
+//! external work and contact work are Σ impulse · ½(v^{n−½} + v^{n+½}). The balance error is
+//! |E_kin + E_int + E_stab + E_visc + E_contact − E₀ − W_ext| / max(E₀ + W_ext, E_kin + …).
+//! It is a measure of the time-integration error, not zero by construction.
+//!
+//! # Determinism
+//!
+//! Per-point work runs in parallel but writes only its own entries; forces are gathered over
+//! transposed stencils in a fixed order; sums use fixed chunks added in order. Results are
+//! bit-identical for any number of threads.
+
+use rayon::prelude::*;
+
+use crate::bc::Conditions;
+use crate::fe;
+use crate::integration::NodalIntegration;
+use crate::material::{self, Material};
+use crate::mesh::{Face, Mesh};
+use crate::{Mat3, Vec3};
+
+/// Solver controls.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Controls {
+    /// Safety factor s on the critical time step (default 0.9, LS-DYNA's TSSFAC).
+    pub time_step_safety: f64,
+    /// Linear bulk-viscosity coefficient C_L (default 0.06).
+    pub bulk_linear: f64,
+    /// Quadratic bulk-viscosity coefficient C_Q (default 1.5).
+    pub bulk_quadratic: f64,
+    /// Stabilization factor α of the octant sub-domain stabilization (default 1.0).
+    pub stabilization: f64,
+    /// End time of the run (s).
+    pub end_time: f64,
+    /// A step below this fraction of the first step is a collapse (default 1e-3).
+    pub min_time_step_ratio: f64,
+}
+
+impl Default for Controls {
+    fn default() -> Self {
+        Controls {
+            time_step_safety: 0.9,
+            bulk_linear: 0.06,
+            bulk_quadratic: 1.5,
+            stabilization: 1.0,
+            end_time: 0.0,
+            min_time_step_ratio: 1e-3,
+        }
+    }
+}
+
+/// Everything a run does not change.
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// The reference mesh.
+    pub mesh: Mesh,
+    /// Point volumes, stencils and sub-cells.
+    pub integration: NodalIntegration,
+    /// Lumped nodal mass m_I = ρ₀ V_I (kg).
+    pub mass: Vec<f64>,
+    /// The materials; points refer to them by index.
+    pub materials: Vec<Material>,
+    /// Material index of every point.
+    pub point_material: Vec<u16>,
+    /// Conditions and loads.
+    pub conditions: Conditions,
+    /// Solver controls.
+    pub controls: Controls,
+    /// History values per point (the largest of the materials', at least 1).
+    pub history_stride: usize,
+    /// Reference volume of every element (m³).
+    pub element_volume: Vec<f64>,
+    /// (λ + 2μ)/ρ₀ of every element: the largest over its nodes' materials (m²/s²).
+    pub element_wave_modulus: Vec<f64>,
+    /// Reference characteristic length of every point: mean of its elements' V/A_max (m).
+    pub point_length: Vec<f64>,
+    /// Boundary faces of the FE mesh (for the recording).
+    pub surface: Vec<Face>,
+    /// Initial temperature (K).
+    pub initial_temperature: f64,
+}
+
+/// A numerical failure that ends a run.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Failure {
+    /// An element's volume is no longer positive.
+    #[error("element {element} inverted at t = {time:.6e} s (volume {volume:.3e} m³)")]
+    InvertedElement {
+        /// Element index.
+        element: usize,
+        /// Simulated time (s).
+        time: f64,
+        /// Its current volume (m³).
+        volume: f64,
+    },
+    /// The deformation gradient at a point is no longer invertible.
+    #[error("point {node} inverted at t = {time:.6e} s (det F = {det:.3e})")]
+    InvertedPoint {
+        /// Node index.
+        node: usize,
+        /// Simulated time (s).
+        time: f64,
+        /// det F.
+        det: f64,
+    },
+    /// A non-finite value appeared.
+    #[error("non-finite {what} at node {node} at t = {time:.6e} s")]
+    NonFinite {
+        /// Node index.
+        node: usize,
+        /// Simulated time (s).
+        time: f64,
+        /// Which quantity.
+        what: &'static str,
+    },
+    /// The stable time step fell below the collapse limit.
+    #[error("time step collapsed to {dt:.3e} s (limit {limit:.3e} s) at element {element}, t = {time:.6e} s")]
+    TimeStepCollapse {
+        /// The element that sets the step.
+        element: usize,
+        /// Simulated time (s).
+        time: f64,
+        /// The step (s).
+        dt: f64,
+        /// The collapse limit (s).
+        limit: f64,
+    },
+}
+
+/// Energies of the run so far (J).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Energies {
+    /// ½ Σ m v² at the last half step.
+    pub kinetic: f64,
+    /// Stress work of the materials.
+    pub internal: f64,
+    /// The stabilization potential Ψ_stab.
+    pub stabilization: f64,
+    /// Work of the bulk viscosity (dissipated).
+    pub viscous: f64,
+    /// Work done on the body by loads and kinematic conditions.
+    pub external_work: f64,
+    /// Energy taken by contact with rigid walls.
+    pub contact: f64,
+    /// Total energy at the start.
+    pub initial: f64,
+}
+
+impl Energies {
+    /// E_kin + E_int + E_stab + E_visc + E_contact.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.internal + self.stabilization + self.viscous + self.contact
+    }
+
+    /// The relative energy balance error (see the module docs).
+    pub fn balance_error(&self) -> f64 {
+        let supplied = self.initial + self.external_work;
+        let scale = supplied
+            .abs()
+            .max(self.total().abs())
+            .max(f64::MIN_POSITIVE);
+        (self.total() - supplied).abs() / scale
+    }
+}
+
+/// Per-point quantities of the last force evaluation.
+#[derive(Clone, Copy, Debug)]
+pub struct PointWork {
+    /// Deformation gradient F.
+    pub def_grad: Mat3,
+    /// V P − Σₖ Vₖ J τₖ F⁻ᵀ: the tensor the point's stencil gathers into forces.
+    pub tensor: Mat3,
+    /// tr D (1/s).
+    pub trace_d: f64,
+    /// Accumulated stress work of the point (J).
+    pub internal: f64,
+    /// Accumulated bulk-viscosity work of the point (J).
+    pub viscous: f64,
+    /// Accumulated stabilization work of the point's sub-cells (J).
+    pub stabilization: f64,
+    /// Bulk-viscosity pressure q (Pa).
+    pub q: f64,
+}
+
+impl Default for PointWork {
+    fn default() -> Self {
+        PointWork {
+            def_grad: Mat3::identity(),
+            tensor: Mat3::zeros(),
+            trace_d: 0.0,
+            internal: 0.0,
+            viscous: 0.0,
+            stabilization: 0.0,
+            q: 0.0,
+        }
+    }
+}
+
+/// Everything a run changes.
+#[derive(Clone, Debug)]
+pub struct State {
+    /// Steps taken.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Δt^{n+½}, the step about to be taken (s).
+    pub dt: f64,
+    /// Δt^{n−½}, the step last taken (s).
+    pub dt_prev: f64,
+    /// The first time step, the reference for collapse (s).
+    pub dt_first: f64,
+    /// Element that set the current time step.
+    pub dt_element: usize,
+    /// Current positions x (m).
+    pub x: Vec<Vec3>,
+    /// Velocities v at the last half step (m/s).
+    pub v: Vec<Vec3>,
+    /// Cauchy stress σ at every point (Pa).
+    pub stress: Vec<Mat3>,
+    /// Material history, `history_stride` values per point.
+    pub history: Vec<f64>,
+    /// The coupling field R (0 = FE, 1 = RK) at every point.
+    pub coupling: Vec<f64>,
+    /// Per-point work of the last force evaluation.
+    pub points: Vec<PointWork>,
+    /// Net force f_ext − f_int at the current time (N).
+    pub force: Vec<Vec3>,
+    /// External forces at the current time (N).
+    pub external: Vec<Vec3>,
+    /// Stabilization stress τₖ of every sub-cell (Pa).
+    pub subcell_stress: Vec<Mat3>,
+    /// Sub-cell tensors Vₖ J τₖ Fₖ⁻ᵀ that the sub-cell stencils gather into forces.
+    subcell_tensor: Vec<Mat3>,
+    /// Work done by loads and kinematic conditions (J).
+    pub external_work: f64,
+    /// Energy taken by walls (J).
+    pub contact_energy: f64,
+    /// Total energy at the start (J).
+    pub initial_energy: f64,
+}
+
+impl Model {
+    /// Number of points (= nodes).
+    pub fn points(&self) -> usize {
+        self.mesh.nodes.len()
+    }
+
+    /// The material of point i.
+    pub fn material_of(&self, i: usize) -> &Material {
+        &self.materials[self.point_material[i] as usize]
+    }
+
+    /// Builds the derived arrays of a model.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        mesh: Mesh,
+        materials: Vec<Material>,
+        point_material: Vec<u16>,
+        conditions: Conditions,
+        controls: Controls,
+        initial_temperature: f64,
+    ) -> Result<Model, crate::integration::DegenerateElement> {
+        let integration = NodalIntegration::fe(&mesh)?;
+        let mass = (0..mesh.nodes.len())
+            .map(|i| materials[point_material[i] as usize].density() * integration.volume[i])
+            .collect();
+        let history_stride = materials
+            .iter()
+            .map(|m| m.variables().len())
+            .max()
+            .unwrap_or(0)
+            .max(1);
+        let mut element_volume = Vec::with_capacity(mesh.hexes.len());
+        let mut element_length = Vec::with_capacity(mesh.hexes.len());
+        let mut element_wave_modulus = Vec::with_capacity(mesh.hexes.len());
+        for hex in &mesh.hexes {
+            let (v, l) = fe::characteristic_length(&hex.map(|i| mesh.nodes[i]));
+            element_volume.push(v);
+            element_length.push(l);
+            let modulus = hex
+                .iter()
+                .map(|&i| {
+                    let m = &materials[point_material[i] as usize];
+                    m.dilatational_modulus() / m.density()
+                })
+                .fold(0.0, f64::max);
+            element_wave_modulus.push(modulus);
+        }
+        let point_length = mesh
+            .node_elements()
+            .iter()
+            .map(|adj| adj.iter().map(|&(e, _)| element_length[e]).sum::<f64>() / adj.len() as f64)
+            .collect();
+        let surface = mesh.boundary_faces();
+        Ok(Model {
+            mesh,
+            integration,
+            mass,
+            materials,
+            point_material,
+            conditions,
+            controls,
+            history_stride,
+            element_volume,
+            element_wave_modulus,
+            point_length,
+            surface,
+            initial_temperature,
+        })
+    }
+}
+
+impl State {
+    /// The state at t = 0: reference positions, the given initial velocities, zero stress.
+    /// Computes the forces at t = 0 and the first time step.
+    pub fn new(model: &Model, velocity: Vec<Vec3>) -> Result<State, Failure> {
+        let n = model.points();
+        let mut history = vec![0.0; n * model.history_stride];
+        for (i, h) in history.chunks_mut(model.history_stride).enumerate() {
+            let m = model.material_of(i);
+            m.initial_history(&mut h[..m.variables().len()], model.initial_temperature);
+        }
+        let mut state = State {
+            step: 0,
+            time: 0.0,
+            dt: 0.0,
+            dt_prev: 0.0,
+            dt_first: 0.0,
+            dt_element: 0,
+            x: model.mesh.nodes.clone(),
+            v: velocity,
+            stress: vec![Mat3::zeros(); n],
+            history,
+            coupling: vec![0.0; n],
+            points: vec![PointWork::default(); n],
+            force: vec![Vec3::zeros(); n],
+            external: vec![Vec3::zeros(); n],
+            subcell_stress: vec![Mat3::zeros(); model.integration.subcell_volume.len()],
+            subcell_tensor: vec![Mat3::zeros(); model.integration.subcell_volume.len()],
+            external_work: 0.0,
+            contact_energy: 0.0,
+            initial_energy: 0.0,
+        };
+        apply_kinematic(model, &mut state, 0.0, None);
+        compute_forces(model, &mut state, 0.0)?;
+        let (dt, element) = stable_time_step(model, &state)?;
+        state.dt = dt;
+        state.dt_first = dt;
+        state.dt_element = element;
+        state.initial_energy = state.energies(model).total();
+        Ok(state)
+    }
+
+    /// Energies now.
+    pub fn energies(&self, model: &Model) -> Energies {
+        let kinetic = fixed_sum(self.v.len(), |i| {
+            0.5 * model.mass[i] * self.v[i].norm_squared()
+        });
+        Energies {
+            kinetic,
+            internal: fixed_sum(self.points.len(), |i| self.points[i].internal),
+            stabilization: fixed_sum(self.points.len(), |i| self.points[i].stabilization),
+            viscous: fixed_sum(self.points.len(), |i| self.points[i].viscous),
+            external_work: self.external_work,
+            contact: self.contact_energy,
+            initial: self.initial_energy,
+        }
+    }
+
+    /// The history values of point i.
+    pub fn history_of(&self, model: &Model, i: usize) -> &[f64] {
+        let s = model.history_stride;
+        &self.history[i * s..(i + 1) * s]
+    }
+
+    /// A named state variable at point i, if its material has it.
+    pub fn variable(&self, model: &Model, i: usize, name: &str) -> Option<f64> {
+        model
+            .material_of(i)
+            .variable(name)
+            .map(|k| self.history_of(model, i)[k])
+    }
+}
+
+/// Σ f(i) for i in 0..n, in fixed chunks added in order (deterministic for any thread count).
+pub fn fixed_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+    const CHUNK: usize = 4096;
+    let partial: Vec<f64> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum())
+        .collect();
+    partial.iter().sum()
+}
+
+/// Advances the state by one step (see the module docs).
+pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
+    let dt = state.dt;
+    let dt_avg = 0.5 * (state.dt_prev + dt);
+    let v_old = std::mem::take(&mut state.v);
+    let mut v: Vec<Vec3> = v_old
+        .par_iter()
+        .zip(state.force.par_iter())
+        .zip(model.mass.par_iter())
+        .map(|((v, f), m)| v + f * (dt_avg / m))
+        .collect();
+    // Work of the external forces over the step.
+    let mut external_work = 0.0;
+    if !model.conditions.pressures.is_empty() {
+        for i in 0..v.len() {
+            external_work += dt_avg * state.external[i].dot(&(0.5 * (v_old[i] + v[i])));
+        }
+    }
+    state.v = std::mem::take(&mut v);
+    let t_half = state.time + 0.5 * dt;
+    apply_kinematic(model, state, t_half, Some((&v_old, &mut external_work)));
+    let mut contact_work = 0.0;
+    for wall in &model.conditions.walls {
+        for i in 0..state.v.len() {
+            let gap = (state.x[i] + dt * state.v[i] - wall.point).dot(&wall.normal);
+            if gap < 0.0 {
+                let before = state.v[i];
+                state.v[i] -= wall.normal * (gap / dt);
+                let impulse = model.mass[i] * (state.v[i] - before);
+                contact_work += impulse.dot(&(0.5 * (v_old[i] + state.v[i])));
+            }
+        }
+    }
+    state.external_work += external_work;
+    state.contact_energy -= contact_work;
+    state
+        .x
+        .par_iter_mut()
+        .zip(state.v.par_iter())
+        .for_each(|(x, v)| *x += dt * v);
+    state.time += dt;
+    state.step += 1;
+    compute_forces(model, state, dt)?;
+    let (dt_new, element) = stable_time_step(model, state)?;
+    let limit = model.controls.min_time_step_ratio * state.dt_first;
+    if dt_new < limit {
+        return Err(Failure::TimeStepCollapse {
+            element,
+            time: state.time,
+            dt: dt_new,
+            limit,
+        });
+    }
+    state.dt_prev = dt;
+    state.dt = dt_new;
+    state.dt_element = element;
+    Ok(())
+}
+
+/// Overwrites the prescribed velocity components at time `t`. With `work`, adds the work of
+/// the reaction impulses m Δv · ½(v^{n−½} + v^{n+½}) to the external work.
+fn apply_kinematic(
+    model: &Model,
+    state: &mut State,
+    t: f64,
+    mut work: Option<(&[Vec3], &mut f64)>,
+) {
+    for cond in &model.conditions.kinematic {
+        let scale = cond.curve.at(t);
+        for &i in &cond.nodes {
+            let before = state.v[i];
+            for c in 0..3 {
+                if cond.components[c] {
+                    state.v[i][c] = cond.velocity[c] * scale;
+                }
+            }
+            if let Some((v_old, w)) = work.as_mut() {
+                let impulse = model.mass[i] * (state.v[i] - before);
+                **w += impulse.dot(&(0.5 * (v_old[i] + state.v[i])));
+            }
+        }
+    }
+}
+
+/// Updates stresses from the motion over the last step `dt` (none for dt = 0) and computes
+/// the net forces at the current positions.
+pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), Failure> {
+    let ni = &model.integration;
+    let alpha = model.controls.stabilization;
+    let (c_l, c_q) = (model.controls.bulk_linear, model.controls.bulk_quadratic);
+    let x = &state.x;
+    let v = &state.v;
+    let time = state.time;
+    let mut subcell_slices = split_by_offsets(&mut state.subcell_tensor, &ni.subcell_offsets);
+    let mut subcell_stress_slices =
+        split_by_offsets(&mut state.subcell_stress, &ni.subcell_offsets);
+    state
+        .points
+        .par_iter_mut()
+        .zip(state.stress.par_iter_mut())
+        .zip(state.history.par_chunks_mut(model.history_stride))
+        .zip(subcell_slices.par_iter_mut())
+        .zip(subcell_stress_slices.par_iter_mut())
+        .enumerate()
+        .for_each(
+            |(i, ((((work, sigma), history), subcell_tensor), subcell_stress))| {
+                let material = model.material_of(i);
+                let (f, f_dot) = ni.points.gradients(i, x, v);
+                let det = f.determinant();
+                work.def_grad = f;
+                if !(det > 0.0) {
+                    return;
+                }
+                let Some(f_inv) = f.try_inverse() else {
+                    work.def_grad = Mat3::zeros();
+                    return;
+                };
+                let volume = ni.volume[i];
+                let range = ni.subcell_offsets[i]..ni.subcell_offsets[i + 1];
+                let (lambda, mu) = material.elastic().lame();
+                let mut q = 0.0;
+                let mut cap = None;
+                let mut rotation_and_rate = None;
+                if dt > 0.0 {
+                    let f_mid = f - 0.5 * dt * f_dot;
+                    let Some(f_mid_inv) = f_mid.try_inverse() else {
+                        work.def_grad = Mat3::zeros();
+                        return;
+                    };
+                    let l = f_dot * f_mid_inv;
+                    let d = 0.5 * (l + l.transpose());
+                    let w = 0.5 * (l - l.transpose());
+                    let j_mid = f_mid.determinant();
+                    let rotation = material::hughes_winget(&w, dt);
+                    *sigma = rotation * *sigma * rotation.transpose();
+                    let before = *sigma;
+                    material.constitutive(
+                        sigma,
+                        &mut history[..material.variables().len()],
+                        &(d * dt),
+                        dt,
+                    );
+                    work.internal += volume * j_mid * 0.5 * (before + *sigma).dot(&d) * dt;
+                    let trace_d = d.trace();
+                    work.trace_d = trace_d;
+                    if trace_d < 0.0 {
+                        let rho = material.density() / det;
+                        let c = (material.dilatational_modulus() / rho).sqrt();
+                        let length = model.point_length[i] * det.cbrt();
+                        q = rho * length * (c_q * length * trace_d * trace_d - c_l * c * trace_d);
+                        work.viscous += -volume * j_mid * q * trace_d * dt;
+                    }
+                    cap = material.flow_stress(&history[..material.variables().len()]);
+                    let l_end = f_dot * f_inv;
+                    rotation_and_rate = Some((rotation, 0.5 * (l_end + l_end.transpose()), j_mid));
+                }
+                work.q = q;
+                let f_inv_t = f_inv.transpose();
+                let piola = det * (*sigma - Mat3::identity() * q) * f_inv_t;
+                let mut tensor = volume * piola;
+                for (slot, k) in range.enumerate() {
+                    let (fk, fk_dot) = ni.subcells.gradients(k, x, v);
+                    let Some(fk_inv) = fk.try_inverse() else {
+                        work.def_grad = Mat3::zeros();
+                        return;
+                    };
+                    let vk = ni.subcell_volume[k];
+                    let tau = &mut subcell_stress[slot];
+                    if let Some((rotation, d_end, j_mid)) = rotation_and_rate {
+                        let lk = fk_dot * fk_inv;
+                        let strain = (0.5 * (lk + lk.transpose()) - d_end) * dt;
+                        let old = rotation * *tau * rotation.transpose();
+                        *tau = old
+                            + alpha
+                                * (2.0 * mu * strain
+                                    + Mat3::identity() * (lambda * strain.trace()));
+                        if let Some(cap) = cap {
+                            let dev = material::deviator(tau);
+                            let vm = (1.5 * dev.dot(&dev)).sqrt();
+                            if vm > cap {
+                                *tau -= dev * (1.0 - cap / vm);
+                            }
+                        }
+                        work.stabilization += vk * j_mid * 0.5 * (old + *tau).dot(&strain);
+                    }
+                    subcell_tensor[slot] = (vk * det) * *tau * fk_inv.transpose();
+                    tensor -= (vk * det) * *tau * f_inv_t;
+                }
+                work.tensor = tensor;
+            },
+        );
+    drop(subcell_slices);
+    drop(subcell_stress_slices);
+    if let Some(node) = state
+        .points
+        .par_iter()
+        .position_first(|w| !(w.def_grad.determinant() > 0.0))
+    {
+        let det = state.points[node].def_grad.determinant();
+        return Err(if det.is_finite() {
+            Failure::InvertedPoint { node, time, det }
+        } else {
+            Failure::NonFinite {
+                node,
+                time,
+                what: "deformation gradient",
+            }
+        });
+    }
+    if !model.conditions.pressures.is_empty() {
+        state.external.iter_mut().for_each(|f| *f = Vec3::zeros());
+        for p in &model.conditions.pressures {
+            p.add_forces(x, time, &mut state.external);
+        }
+    }
+    let tensors: Vec<Mat3> = state.points.iter().map(|w| w.tensor).collect();
+    let subcell_tensor = &state.subcell_tensor;
+    let external = &state.external;
+    state.force.par_iter_mut().enumerate().for_each(|(j, f)| {
+        let internal = ni.points.gather(j, &tensors) + ni.subcells.gather(j, subcell_tensor);
+        *f = external[j] - internal;
+    });
+    if let Some(node) = state
+        .force
+        .par_iter()
+        .position_first(|f| !f.iter().all(|c| c.is_finite()))
+    {
+        return Err(Failure::NonFinite {
+            node,
+            time,
+            what: "force",
+        });
+    }
+    Ok(())
+}
+
+/// Splits `data` into the consecutive slices `offsets[i]..offsets[i + 1]`.
+fn split_by_offsets<'a, T>(mut data: &'a mut [T], offsets: &[usize]) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(offsets.len().saturating_sub(1));
+    for w in offsets.windows(2) {
+        let (head, tail) = data.split_at_mut(w[1] - w[0]);
+        out.push(head);
+        data = tail;
+    }
+    out
+}
+
+/// The stable time step and the element that sets it (see the module docs).
+pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, usize), Failure> {
+    let (c_l, c_q) = (model.controls.bulk_linear, model.controls.bulk_quadratic);
+    let (dt, element, volume) = model
+        .mesh
+        .hexes
+        .par_iter()
+        .enumerate()
+        .map(|(e, hex)| {
+            let (volume, length) = fe::characteristic_length(&hex.map(|i| state.x[i]));
+            if !(volume > 0.0) {
+                return (f64::NEG_INFINITY, e, volume);
+            }
+            let c = (model.element_wave_modulus[e] * volume / model.element_volume[e]).sqrt();
+            let trace_d = hex
+                .iter()
+                .map(|&i| state.points[i].trace_d)
+                .fold(0.0, f64::min);
+            let q = c_l * c + c_q * length * (-trace_d).max(0.0);
+            (length / (q + (q * q + c * c).sqrt()), e, volume)
+        })
+        .reduce(
+            || (f64::INFINITY, usize::MAX, 0.0),
+            |a, b| if (b.0, b.1) < (a.0, a.1) { b } else { a },
+        );
+    if dt == f64::NEG_INFINITY {
+        return Err(Failure::InvertedElement {
+            element,
+            time: state.time,
+            volume,
+        });
+    }
+    Ok((model.controls.time_step_safety * dt, element))
+}

@@ -1,0 +1,155 @@
+//! Helpers shared by the verification tests.
+#![allow(dead_code)]
+
+use kcview::bc::Conditions;
+use kcview::material::{Elastic, Material};
+use kcview::mesh::Mesh;
+use kcview::solver::{self, Controls, Model, State};
+use kcview::{Mat3, Vec3};
+
+/// Steel-like elastic constants used by the linear tests.
+pub const ELASTIC: Elastic = Elastic {
+    density: 7850.0,
+    youngs_modulus: 200e9,
+    poisson_ratio: 0.3,
+};
+
+/// A deterministic pseudo-random sequence in [-1, 1) (SplitMix64).
+pub struct Noise(u64);
+
+impl Noise {
+    pub fn new(seed: u64) -> Noise {
+        Noise(seed)
+    }
+    pub fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+}
+
+/// A unit-spaced block of `n × n × n` nodes; with `distortion` > 0 every node is moved by up
+/// to ± distortion · h in each direction.
+pub fn block(n: usize, distortion: f64, seed: u64) -> Mesh {
+    let h = 0.01;
+    let e = n - 1;
+    let mut mesh = Mesh::block(Vec3::zeros(), Vec3::repeat(h * e as f64), [e, e, e]);
+    let mut noise = Noise::new(seed);
+    for x in &mut mesh.nodes {
+        for c in 0..3 {
+            x[c] += distortion * h * noise.next();
+        }
+    }
+    mesh
+}
+
+/// An elastic model on `mesh` with no conditions, no bulk viscosity and stabilization `alpha`.
+pub fn elastic_model(mesh: Mesh, alpha: f64) -> Model {
+    let n = mesh.nodes.len();
+    let controls = Controls {
+        stabilization: alpha,
+        bulk_linear: 0.0,
+        bulk_quadratic: 0.0,
+        end_time: 1.0,
+        ..Controls::default()
+    };
+    Model::new(
+        mesh,
+        vec![Material::Elastic(ELASTIC)],
+        vec![0; n],
+        Conditions::default(),
+        controls,
+        293.0,
+    )
+    .expect("valid mesh")
+}
+
+/// The internal force f_int after moving the reference configuration by `u` in one step.
+pub fn internal_force(model: &Model, u: &[Vec3]) -> Vec<Vec3> {
+    let mut state = State::new(model, vec![Vec3::zeros(); model.points()]).expect("initial state");
+    let dt = 1.0;
+    for i in 0..model.points() {
+        state.x[i] = model.mesh.nodes[i] + u[i];
+        state.v[i] = u[i] / dt;
+    }
+    solver::compute_forces(model, &mut state, dt).expect("forces");
+    state.force.iter().map(|f| -f).collect()
+}
+
+/// The stiffness K = ∂f_int/∂u at the reference configuration, by central differences.
+pub fn stiffness(model: &Model) -> nalgebra::DMatrix<f64> {
+    let n = model.points();
+    let (lo, hi) = model.mesh.bounds();
+    let h = 1e-7 * (hi - lo).norm();
+    let mut k = nalgebra::DMatrix::zeros(3 * n, 3 * n);
+    let mut u = vec![Vec3::zeros(); n];
+    for j in 0..3 * n {
+        u[j / 3][j % 3] = h;
+        let plus = internal_force(model, &u);
+        u[j / 3][j % 3] = -h;
+        let minus = internal_force(model, &u);
+        u[j / 3][j % 3] = 0.0;
+        for i in 0..n {
+            for c in 0..3 {
+                k[(3 * i + c, j)] = (plus[i][c] - minus[i][c]) / (2.0 * h);
+            }
+        }
+    }
+    0.5 * (&k + k.transpose())
+}
+
+/// The small-strain stiffness of 2 × 2 × 2-Gauss hex8 FE on the same mesh (the reference).
+pub fn gauss_stiffness(mesh: &Mesh, e: &Elastic) -> nalgebra::DMatrix<f64> {
+    let n = mesh.nodes.len();
+    let (lambda, mu) = e.lame();
+    let mut k = nalgebra::DMatrix::zeros(3 * n, 3 * n);
+    let g = 1.0 / 3f64.sqrt();
+    for hex in &mesh.hexes {
+        let x = hex.map(|i| mesh.nodes[i]);
+        for gp in kcview::mesh::HEX_CORNERS {
+            let xi = gp.map(|c| c * g);
+            let dn = kcview::fe::shape_gradients(xi);
+            let jac = kcview::fe::jacobian(&x, &dn);
+            let det = jac.determinant();
+            let jit = jac.try_inverse().unwrap().transpose();
+            let grads: Vec<Vec3> = dn.iter().map(|d| jit * d).collect();
+            for a in 0..8 {
+                for b in 0..8 {
+                    let (ga, gb) = (grads[a], grads[b]);
+                    // K_ab,ij = ∫ (λ g_a,i g_b,j + μ g_a,j g_b,i + μ δ_ij g_a·g_b) dV
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            let mut v = lambda * ga[i] * gb[j] + mu * ga[j] * gb[i];
+                            if i == j {
+                                v += mu * ga.dot(&gb);
+                            }
+                            k[(3 * hex[a] + i, 3 * hex[b] + j)] += v * det;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    k
+}
+
+/// Eigenvalues (ascending) and mass-normalized eigenvectors of M⁻¹K for a lumped mass M.
+pub fn modes(k: &nalgebra::DMatrix<f64>, mass: &[f64]) -> (Vec<f64>, nalgebra::DMatrix<f64>) {
+    let n = k.nrows();
+    let s: Vec<f64> = (0..n).map(|j| 1.0 / mass[j / 3].sqrt()).collect();
+    let a = nalgebra::DMatrix::from_fn(n, n, |i, j| k[(i, j)] * s[i] * s[j]);
+    let eig = nalgebra::SymmetricEigen::new(0.5 * (&a + a.transpose()));
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    let values = order.iter().map(|&i| eig.eigenvalues[i]).collect();
+    let vectors = nalgebra::DMatrix::from_fn(n, n, |r, c| eig.eigenvectors[(r, order[c])] * s[r]);
+    (values, vectors)
+}
+
+/// A general linear map, small enough for the linear tests.
+pub fn small_gradient() -> Mat3 {
+    1e-4 * Mat3::new(1.0, 0.3, -0.2, 0.5, -0.7, 0.4, -0.1, 0.6, 0.9)
+}

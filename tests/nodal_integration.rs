@@ -1,0 +1,160 @@
+//! Verification of the stabilized nodal integration for FE points (DESIGN §2.7): patch tests,
+//! zero-energy modes and spurious low-energy modes against 2 × 2 × 2-Gauss FE.
+
+mod common;
+
+use common::*;
+use kcview::solver::Controls;
+use kcview::{Mat3, Vec3};
+
+/// A linear displacement field gives the same deformation gradient at every point and in
+/// every sub-cell, hence a uniform stress and no stabilization stress (to 1e-10 relative).
+#[test]
+fn patch_test_constant_strain() {
+    for distortion in [0.0, 0.15] {
+        let model = elastic_model(block(5, distortion, 7), Controls::default().stabilization);
+        let a = 100.0 * small_gradient();
+        let u: Vec<Vec3> = model.mesh.nodes.iter().map(|x| a * x).collect();
+        let mut state =
+            kcview::solver::State::new(&model, vec![Vec3::zeros(); model.points()]).unwrap();
+        for i in 0..model.points() {
+            state.x[i] += u[i];
+            state.v[i] = u[i];
+        }
+        kcview::solver::compute_forces(&model, &mut state, 1.0).unwrap();
+        let expected = Mat3::identity() + a;
+        let sigma0 = state.stress[0];
+        for i in 0..model.points() {
+            let err = (state.points[i].def_grad - expected).norm() / a.norm();
+            assert!(
+                err < 1e-10,
+                "distortion {distortion}: point {i}: F error {err:e}"
+            );
+            let s_err = (state.stress[i] - sigma0).norm() / sigma0.norm();
+            assert!(
+                s_err < 1e-10,
+                "distortion {distortion}: point {i}: stress error {s_err:e}"
+            );
+        }
+        let tau_max = state
+            .subcell_stress
+            .iter()
+            .map(|t| t.norm())
+            .fold(0.0, f64::max);
+        assert!(
+            tau_max < 1e-10 * sigma0.norm(),
+            "stabilization stress {tau_max:e}"
+        );
+    }
+}
+
+/// Galerkin patch test: for a linear field the internal force at every node equals the
+/// boundary integral ∮ N_J P n dA of the (uniform) first Piola–Kirchhoff stress, to 1e-10 of
+/// the largest nodal force. Direct nodal derivatives fail this; smoothed ones must not.
+#[test]
+fn galerkin_patch_test() {
+    for distortion in [0.0, 0.15] {
+        let model = elastic_model(block(5, distortion, 11), Controls::default().stabilization);
+        let a = small_gradient();
+        let u: Vec<Vec3> = model.mesh.nodes.iter().map(|x| a * x).collect();
+        let mut state =
+            kcview::solver::State::new(&model, vec![Vec3::zeros(); model.points()]).unwrap();
+        for i in 0..model.points() {
+            state.x[i] += u[i];
+            state.v[i] = u[i];
+        }
+        kcview::solver::compute_forces(&model, &mut state, 1.0).unwrap();
+        let f = state.points[0].def_grad;
+        let piola = f.determinant() * state.stress[0] * f.try_inverse().unwrap().transpose();
+        let mut boundary = vec![Vec3::zeros(); model.points()];
+        let g = 1.0 / 3f64.sqrt();
+        for face in model.mesh.boundary_faces() {
+            let x = face.map(|i| model.mesh.nodes[i]);
+            for (s, t) in [(-g, -g), (g, -g), (g, g), (-g, g)] {
+                let n = [
+                    0.25 * (1.0 - s) * (1.0 - t),
+                    0.25 * (1.0 + s) * (1.0 - t),
+                    0.25 * (1.0 + s) * (1.0 + t),
+                    0.25 * (1.0 - s) * (1.0 + t),
+                ];
+                let dxs = 0.25
+                    * (-(1.0 - t) * x[0] + (1.0 - t) * x[1] + (1.0 + t) * x[2] - (1.0 + t) * x[3]);
+                let dxt = 0.25
+                    * (-(1.0 - s) * x[0] - (1.0 + s) * x[1] + (1.0 + s) * x[2] + (1.0 - s) * x[3]);
+                let area_normal = dxs.cross(&dxt);
+                for (k, &i) in face.iter().enumerate() {
+                    boundary[i] += n[k] * (piola * area_normal);
+                }
+            }
+        }
+        let scale = boundary.iter().map(|b| b.norm()).fold(0.0, f64::max);
+        for i in 0..model.points() {
+            let internal = -state.force[i];
+            let err = (internal - boundary[i]).norm() / scale;
+            assert!(
+                err < 1e-10,
+                "distortion {distortion}: node {i}: error {err:e}"
+            );
+        }
+    }
+}
+
+/// The numerically linearized stiffness of a free 4 × 4 × 4-node block has exactly six zero
+/// eigenvalues (|λ| < 1e-8 λ_max: the rigid-body modes); the seventh is clearly separated
+/// (> 1e-3 λ_max; the lowest elastic mode of this block sits near 1e-2 λ_max).
+#[test]
+fn free_block_has_six_zero_modes() {
+    for distortion in [0.0, 0.15] {
+        let model = elastic_model(block(4, distortion, 3), Controls::default().stabilization);
+        let (values, _) = modes(&stiffness(&model), &model.mass);
+        let max = values[values.len() - 1];
+        let zero = values.iter().filter(|v| v.abs() < 1e-8 * max).count();
+        assert_eq!(zero, 6, "distortion {distortion}: {:?}", &values[..8]);
+        assert!(
+            values[6] > 1e-3 * max,
+            "distortion {distortion}: 7th {:e}, max {max:e}",
+            values[6]
+        );
+    }
+}
+
+/// No spurious low-energy modes (DESIGN §2.7): the lowest ten non-rigid frequencies of a free
+/// 4 × 4 × 4-node block lie within 15 % of those of 2 × 2 × 2-Gauss FE on the same nodes and
+/// lumped masses, and each of those modes has a reference shape: its Rayleigh quotient under
+/// the reference stiffness gives a frequency no more than 15 % above the top of the
+/// reference's lowest-ten band. A spurious (hourglass-like) mode is one the reference finds
+/// far stiffer than that. Counting zero eigenvalues alone misses unstabilized nodal
+/// integration, which passes that count and still has such soft modes.
+#[test]
+fn no_spurious_low_energy_modes() {
+    let band = 6..16;
+    for distortion in [0.0, 0.15] {
+        let model = elastic_model(block(4, distortion, 5), Controls::default().stabilization);
+        let (values, vectors) = modes(&stiffness(&model), &model.mass);
+        let reference = gauss_stiffness(&model.mesh, &ELASTIC);
+        let (ref_values, _) = modes(&reference, &model.mass);
+        let band_top = ref_values[band.end - 1].sqrt();
+        for m in band.clone() {
+            let omega = values[m].sqrt();
+            let omega_ref = ref_values[m].sqrt();
+            let ratio = omega / omega_ref;
+            let phi = vectors.column(m);
+            let mass_norm: f64 = (0..phi.len())
+                .map(|r| phi[r] * phi[r] * model.mass[r / 3])
+                .sum();
+            let rayleigh = (phi.transpose() * &reference * phi)[(0, 0)] / mass_norm;
+            let shape_ratio = rayleigh.sqrt() / band_top;
+            println!(
+                "distortion {distortion} mode {m}: ω/ω_ref = {ratio:.3}, reference-stiffness frequency / band top = {shape_ratio:.3}"
+            );
+            assert!(
+                (ratio - 1.0).abs() < 0.15,
+                "distortion {distortion}: mode {m}: ω/ω_ref = {ratio:.3}"
+            );
+            assert!(
+                shape_ratio < 1.15,
+                "distortion {distortion}: mode {m}: {shape_ratio:.3} of the band top"
+            );
+        }
+    }
+}

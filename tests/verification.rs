@@ -1,0 +1,235 @@
+//! Verification against analytic and published results: the elastic bar on a rigid wall, the
+//! Taylor bar, objectivity, and determinism across thread counts.
+
+mod common;
+
+use std::sync::atomic::AtomicBool;
+
+use kcview::run::{drive, Event, Outcome, Schedule};
+use kcview::scenario;
+use kcview::solver::{self, Model, State};
+use kcview::{Mat3, Vec3};
+
+fn run_to_end(
+    loaded: &scenario::Loaded,
+    model: &Model,
+    state: &mut State,
+    mut on_sample: impl FnMut(&State, f64),
+) -> Outcome {
+    let schedule = Schedule {
+        end_time: loaded.scenario.end_time,
+        frame_interval: loaded.frame_interval(),
+        history_every: 1,
+    };
+    let stop = AtomicBool::new(false);
+    drive(model, state, &schedule, &stop, None, |event| {
+        if let Event::Sample(s, e) = event {
+            on_sample(s, e.balance_error());
+        }
+    })
+}
+
+/// An elastic bar (ν = 0, so exactly one-dimensional) strikes a rigid wall at v0 = 10 m/s.
+/// Analytic: the wave reaches the middle at L/(2 c0), the stress behind it is ρ c0 v0, the
+/// contact lasts 2L/c0, and the bar leaves at +v0 (c0 = √(E/ρ)). Each within 2 %; the energy
+/// balance error stays below 1 %.
+#[test]
+fn elastic_bar_on_rigid_wall() {
+    let loaded = scenario::load("elastic-bar", &[]).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let (rho, e, v0, length) = (7850.0, 200e9, 10.0, 0.1);
+    let c0 = f64::sqrt(e / rho);
+    let plateau = rho * c0 * v0;
+    let middle = (0..model.points())
+        .min_by(|&a, &b| {
+            let d = |i: usize| (model.mesh.nodes[i] - Vec3::new(0.005, 0.005, 0.05)).norm();
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap();
+    let bottom = model.mesh.select_nodes(|x| x.z.abs() < 1e-9);
+    let mut arrival = None;
+    let mut window = Vec::new();
+    let mut release = None;
+    let mut max_error: f64 = 0.0;
+    let outcome = run_to_end(&loaded, &model, &mut state, |s, err| {
+        max_error = max_error.max(err);
+        let p = kcview::material::pressure(&s.stress[middle]);
+        if arrival.is_none() && p > 0.5 * plateau {
+            arrival = Some(s.time);
+        }
+        if s.time > 0.7 * length / c0 && s.time < 1.3 * length / c0 {
+            window.push(p);
+        }
+        let vz = bottom.iter().map(|&i| s.v[i].z).sum::<f64>() / bottom.len() as f64;
+        if release.is_none() && s.time > 0.5 * length / c0 && vz > 0.0 {
+            release = Some(s.time);
+        }
+    });
+    assert_eq!(outcome, Outcome::Completed);
+    let arrival = arrival.expect("the wave reaches the middle");
+    let expected_arrival = 0.5 * length / c0;
+    assert!(
+        (arrival / expected_arrival - 1.0).abs() < 0.02,
+        "arrival {arrival:e} s vs {expected_arrival:e} s"
+    );
+    let mean = window.iter().sum::<f64>() / window.len() as f64;
+    assert!(
+        (mean / plateau - 1.0).abs() < 0.02,
+        "plateau {mean:e} Pa vs ρc0v0 = {plateau:e} Pa"
+    );
+    let release = release.expect("the bar leaves the wall");
+    let contact = 2.0 * length / c0;
+    assert!(
+        (release / contact - 1.0).abs() < 0.02,
+        "contact time {release:e} s vs 2L/c0 = {contact:e} s"
+    );
+    let momentum: f64 = (0..model.points())
+        .map(|i| model.mass[i] * state.v[i].z)
+        .sum();
+    let mass: f64 = model.mass.iter().sum();
+    let rebound = momentum / mass;
+    assert!(
+        (rebound / v0 - 1.0).abs() < 0.02,
+        "rebound {rebound} m/s vs +{v0} m/s"
+    );
+    assert!(max_error < 0.01, "energy balance error {max_error:e}");
+    println!(
+        "elastic bar: arrival {:.4}, plateau {:.4}, contact {:.4}, rebound {:.4} (ratios to analytic); energy error {max_error:.2e}",
+        arrival / expected_arrival,
+        mean / plateau,
+        release / contact,
+        rebound / v0
+    );
+}
+
+/// Taylor bar (Kamoulakos): final length 21.4 mm ± 2 % and mushroom radius (largest radius,
+/// at the impact face) 7.0 mm ± 5 % at the default resolution; the peak effective plastic
+/// strain is reported (published 2.5–3.3).
+#[test]
+fn taylor_bar_final_shape() {
+    let loaded = scenario::load("taylor-bar", &[]).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let initial_kinetic = state.energies(&model).kinetic;
+    assert!(
+        (initial_kinetic / 59.95 - 1.0).abs() < 1e-3,
+        "initial kinetic energy {initial_kinetic} J"
+    );
+    let mut max_error: f64 = 0.0;
+    let outcome = run_to_end(&loaded, &model, &mut state, |_, err| {
+        max_error = max_error.max(err)
+    });
+    assert_eq!(outcome, Outcome::Completed);
+    let length = state.x.iter().map(|x| x.z).fold(f64::MIN, f64::max);
+    let radius = state.x.iter().map(|x| x.x.hypot(x.y)).fold(0.0, f64::max);
+    let peak = (0..model.points())
+        .map(|i| state.variable(&model, i, "plastic_strain").unwrap())
+        .fold(0.0, f64::max);
+    println!(
+        "taylor bar: final length {:.3} mm, mushroom radius {:.3} mm, peak plastic strain {peak:.3}, steps {}, energy error {max_error:.2e}",
+        length * 1e3,
+        radius * 1e3,
+        state.step
+    );
+    assert!(
+        (length / 21.4e-3 - 1.0).abs() < 0.02,
+        "final length {} mm",
+        length * 1e3
+    );
+    assert!(
+        (radius / 7.0e-3 - 1.0).abs() < 0.05,
+        "mushroom radius {} mm",
+        radius * 1e3
+    );
+    assert!(max_error < 0.01, "energy balance error {max_error:e}");
+}
+
+/// Objectivity: a block carrying a uniform stress σ₀ turned rigidly by 90° about a skew axis
+/// in 200 steps ends with exactly the rotated stress R σ₀ Rᵀ (to 1e-8 relative) and no
+/// stabilization stress: a rigid rotation creates no new stress.
+#[test]
+fn rigid_rotation_creates_no_stress() {
+    let model = common::elastic_model(common::block(4, 0.1, 9), 1.0);
+    let mut state = State::new(&model, vec![Vec3::zeros(); model.points()]).unwrap();
+    let sigma0 = Mat3::new(50e6, 20e6, -10e6, 20e6, -30e6, 5e6, -10e6, 5e6, 10e6);
+    state.stress.iter_mut().for_each(|s| *s = sigma0);
+    let axis = nalgebra::Unit::new_normalize(Vec3::new(1.0, 2.0, 3.0));
+    let steps = 200;
+    let dt = 1e-6;
+    let rotation = |k: usize| {
+        nalgebra::Rotation3::from_axis_angle(
+            &axis,
+            std::f64::consts::FRAC_PI_2 * k as f64 / steps as f64,
+        )
+    };
+    for k in 1..=steps {
+        let r = rotation(k);
+        for i in 0..model.points() {
+            let x = r * model.mesh.nodes[i];
+            state.v[i] = (x - state.x[i]) / dt;
+            state.x[i] = x;
+        }
+        solver::compute_forces(&model, &mut state, dt).unwrap();
+    }
+    let r = rotation(steps).into_inner();
+    let expected = r * sigma0 * r.transpose();
+    for i in 0..model.points() {
+        let err = (state.stress[i] - expected).norm() / sigma0.norm();
+        assert!(err < 1e-8, "point {i}: error {err:e}");
+    }
+    let tau = state
+        .subcell_stress
+        .iter()
+        .map(|t| t.norm())
+        .fold(0.0, f64::max);
+    assert!(
+        tau < 1e-8 * sigma0.norm(),
+        "stabilization stress {tau:e} Pa"
+    );
+}
+
+/// Determinism: the Taylor bar (coarse, 10 µs) gives bit-identical positions, velocities,
+/// stresses and histories on 1 and 2 threads.
+#[test]
+fn one_and_two_threads_are_bit_identical() {
+    let overrides = [
+        "end_time=10e-6",
+        "mesh.radial_divisions=4",
+        "mesh.axial_divisions=30",
+    ]
+    .map(String::from);
+    let loaded = scenario::load("taylor-bar", &overrides).unwrap();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let (model, mut state) = loaded.build().unwrap();
+            assert_eq!(
+                run_to_end(&loaded, &model, &mut state, |_, _| {}),
+                Outcome::Completed
+            );
+            state
+        })
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(a.step > 100);
+    let bits = |v: &[Vec3]| {
+        v.iter()
+            .flat_map(|x| x.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&a.x), bits(&b.x));
+    assert_eq!(bits(&a.v), bits(&b.v));
+    let sbits = |v: &[Mat3]| {
+        v.iter()
+            .flat_map(|m| m.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(sbits(&a.stress), sbits(&b.stress));
+    assert_eq!(
+        a.history.iter().map(|h| h.to_bits()).collect::<Vec<_>>(),
+        b.history.iter().map(|h| h.to_bits()).collect::<Vec<_>>()
+    );
+    assert_eq!((a.step, a.time.to_bits()), (b.step, b.time.to_bits()));
+}
