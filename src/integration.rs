@@ -143,15 +143,15 @@ impl Stencils {
         (ga, gb)
     }
 
-    /// Σ_r T_r g_rJ over the rows r whose stencil holds node J: the force that row tensors
-    /// `t` (V P for points) put on node J.
+    /// Σ_r T_r g_rJ over the rows r whose stencil holds node J: the force that the row tensors
+    /// `t(r)` (V P for points) put on node J.
     #[inline]
-    pub fn gather(&self, node: usize, t: &[crate::Mat3]) -> Vec3 {
+    pub fn gather(&self, node: usize, t: impl Fn(usize) -> crate::Mat3) -> Vec3 {
         let mut f = Vec3::zeros();
         for k in self.by_node_offsets[node]..self.by_node_offsets[node + 1] {
             let row = self.by_node_rows[k] as usize;
             let e = self.by_node_entries[k] as usize;
-            f += t[row] * self.weights[e];
+            f += t(row) * self.weights[e];
         }
         f
     }

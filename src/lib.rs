@@ -6,12 +6,18 @@
 //! module drives the solver in a worker thread and streams frames to the recorder
 //! ([`record`], the only module that talks to Rerun).
 
+// Index loops over tensor components and stencil entries read like the formulas they
+// implement; iterator chains there would hide the indices.
+#![allow(clippy::needless_range_loop)]
+
 pub mod bc;
 pub mod fe;
 pub mod integration;
 pub mod material;
 pub mod mesh;
 pub mod output;
+pub mod record;
+pub mod run;
 pub mod scenario;
 pub mod solver;
 

@@ -80,17 +80,19 @@ pub fn drive(
             p.step.store(state.step, Ordering::Relaxed);
             p.time.store(state.time.to_bits(), Ordering::Relaxed);
         }
-        if state.step % schedule.history_every == 0 {
+        if state.step.is_multiple_of(schedule.history_every) {
             sample(state, &mut on_event);
         }
-        if state.time >= next_frame * (1.0 - 1e-12) && state.time < schedule.end_time * (1.0 - 1e-12) {
+        if state.time >= next_frame * (1.0 - 1e-12)
+            && state.time < schedule.end_time * (1.0 - 1e-12)
+        {
             on_event(Event::Frame(state));
             while next_frame <= state.time * (1.0 + 1e-12) {
                 next_frame += schedule.frame_interval;
             }
         }
     };
-    if state.step % schedule.history_every != 0 {
+    if !state.step.is_multiple_of(schedule.history_every) {
         sample(state, &mut on_event);
     }
     on_event(Event::Frame(state));
@@ -160,6 +162,9 @@ pub enum RunError {
     /// The recording could not be written.
     #[error(transparent)]
     Record(#[from] record::RecordError),
+    /// The recorder thread stopped abnormally.
+    #[error("the recorder thread stopped abnormally; the recording may lack its footer (repair it with `rerun rrd optimize`)")]
+    RecorderPanicked,
     /// The thread pool could not be made.
     #[error("cannot start {threads} solver threads: {reason}")]
     Threads {
@@ -183,7 +188,11 @@ pub const ENERGY_SERIES: &[&str] = &[
 ];
 
 /// Runs a loaded scenario to its end (or Ctrl-C, or a failure), recording every frame.
-pub fn run_scenario(loaded: &Loaded, options: &RunOptions, stop: Arc<AtomicBool>) -> Result<RunSummary, RunError> {
+pub fn run_scenario(
+    loaded: &Loaded,
+    options: &RunOptions,
+    stop: Arc<AtomicBool>,
+) -> Result<RunSummary, RunError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.threads)
         .build()
@@ -199,7 +208,15 @@ pub fn run_scenario(loaded: &Loaded, options: &RunOptions, stop: Arc<AtomicBool>
         Sink::File(options.output.clone())
     };
     let (tx, rx) = crossbeam::channel::bounded::<Message>(FRAME_QUEUE);
-    let recorder = record::spawn(sink, setup, rx)?;
+    let recorder = match record::spawn(sink, setup.clone(), rx.clone()) {
+        Err(record::RecordError::NoViewer { .. }) => {
+            eprintln!(
+                "warning: --live: no Rerun viewer is listening on this machine (start one with `rerun`); writing the file only"
+            );
+            record::spawn(Sink::File(options.output.clone()), setup, rx)?
+        }
+        other => other?,
+    };
     let schedule = Schedule {
         end_time: loaded.scenario.end_time,
         frame_interval: loaded.frame_interval(),
@@ -217,20 +234,34 @@ pub fn run_scenario(loaded: &Loaded, options: &RunOptions, stop: Arc<AtomicBool>
             let mut max_error: f64 = 0.0;
             let mut history = History::default();
             let outcome = pool.install(|| {
-                drive(&model, &mut state, &schedule, &stop, Some(&progress), |event| match event {
-                    Event::Sample(s, e) => {
-                        max_error = max_error.max(e.balance_error());
-                        push_sample(&mut history, s, e);
-                    }
-                    Event::Frame(s) => {
-                        let frame = make_frame(&model, s, std::mem::take(&mut history));
-                        // A closed channel means the recorder died; its error is reported on join.
-                        let _ = tx.send(Message::Frame(frame));
-                    }
-                })
+                drive(
+                    &model,
+                    &mut state,
+                    &schedule,
+                    &stop,
+                    Some(&progress),
+                    |event| match event {
+                        Event::Sample(s, e) => {
+                            max_error = max_error.max(e.balance_error());
+                            push_sample(&mut history, s, e);
+                        }
+                        Event::Frame(s) => {
+                            let frame = make_frame(&model, s, std::mem::take(&mut history));
+                            // A closed channel means the recorder died; its error is reported on join.
+                            let _ = tx.send(Message::Frame(frame));
+                        }
+                    },
+                )
             });
             let wall = start.elapsed().as_secs_f64();
-            (outcome, state.step, state.time, state.energies(&model), max_error, wall)
+            (
+                outcome,
+                state.step,
+                state.time,
+                state.energies(&model),
+                max_error,
+                wall,
+            )
         })
     };
     let bar = options.progress.then(|| progress_bar(schedule.end_time));
@@ -253,12 +284,15 @@ pub fn run_scenario(loaded: &Loaded, options: &RunOptions, stop: Arc<AtomicBool>
         ("steps".to_string(), steps.to_string()),
         ("simulated time (s)".to_string(), format!("{time:.6e}")),
         ("wall time (s)".to_string(), format!("{wall_seconds:.3}")),
-        ("energy balance error (max)".to_string(), format!("{max_balance_error:.3e}")),
+        (
+            "energy balance error (max)".to_string(),
+            format!("{max_balance_error:.3e}"),
+        ),
     ];
     // The worker has ended, so this is the last message.
     let _ = tx.send(Message::Finish { metadata: finish });
     drop(tx);
-    let stats = recorder.join()?;
+    let stats = recorder.join().map_err(|_| RunError::RecorderPanicked)??;
     Ok(RunSummary {
         outcome,
         steps,
@@ -324,7 +358,11 @@ pub fn make_frame(model: &Model, state: &State, history: History) -> Frame {
     Frame {
         step: state.step,
         time: state.time,
-        positions: state.x.iter().map(|x| [x.x as f32, x.y as f32, x.z as f32]).collect(),
+        positions: state
+            .x
+            .iter()
+            .map(|x| [x.x as f32, x.y as f32, x.z as f32])
+            .collect(),
         fields: output::FIELDS
             .iter()
             .map(|f| (f.to_string(), output::point_field(model, state, f)))
@@ -336,8 +374,16 @@ pub fn make_frame(model: &Model, state: &State, history: History) -> Frame {
 fn setup(loaded: &Loaded, model: &Model, options: &RunOptions) -> Setup {
     let (lo, hi) = model.mesh.bounds();
     let size = (hi - lo).norm();
-    let mut color_fields = vec![loaded.scenario.output.color.clone()];
-    color_fields.extend(output::FIELDS.iter().filter(|f| **f != color_fields[0]).map(|f| f.to_string()));
+    let default_color = loaded.scenario.output.color.as_str();
+    let color_fields = std::iter::once(default_color)
+        .chain(
+            output::FIELDS
+                .iter()
+                .copied()
+                .filter(|f| *f != default_color),
+        )
+        .map(String::from)
+        .collect();
     Setup {
         app_id: "kcview".into(),
         scenario_name: loaded.name.clone(),
@@ -355,7 +401,12 @@ fn setup(loaded: &Loaded, model: &Model, options: &RunOptions) -> Setup {
         surface_triangles: model
             .surface
             .iter()
-            .flat_map(|f| [[f[0] as u32, f[1] as u32, f[2] as u32], [f[0] as u32, f[2] as u32, f[3] as u32]])
+            .flat_map(|f| {
+                [
+                    [f[0] as u32, f[1] as u32, f[2] as u32],
+                    [f[0] as u32, f[2] as u32, f[3] as u32],
+                ]
+            })
             .collect(),
         point_radii: model
             .integration
@@ -364,7 +415,12 @@ fn setup(loaded: &Loaded, model: &Model, options: &RunOptions) -> Setup {
             .map(|v| (0.5 * v.cbrt()) as f32)
             .collect(),
         material_ids: model.point_material.clone(),
-        material_names: loaded.scenario.material.iter().map(|m| m.name().to_string()).collect(),
+        material_names: loaded
+            .scenario
+            .material
+            .iter()
+            .map(|m| m.name().to_string())
+            .collect(),
         walls: model
             .conditions
             .walls

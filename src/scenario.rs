@@ -489,18 +489,57 @@ fn deserialize(text: &str, source: &str) -> Result<Scenario, ScenarioError> {
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
+        let message = inner.message().trim().to_string();
         let line = inner
             .span()
-            .map(|s| {
-                format!(
-                    " (line {})",
-                    text[..s.start.min(text.len())].lines().count().max(1)
-                )
-            })
+            .map(|span| offending_line(text, span, &message))
             .unwrap_or_default();
         let field = if path == "." { String::new() } else { path };
-        invalid(source, &field, &format!("{}{line}", inner.message().trim()))
+        invalid(source, &field, &format!("{message}{line}"))
     })
+}
+
+/// " (line N: `text`)" for the line of `span` that the error is about: the line of the
+/// unknown key or of the bad value when the message names one (serde reports an internally
+/// tagged table's whole span), else the first line of the span; nothing for a missing field.
+fn offending_line(text: &str, span: std::ops::Range<usize>, message: &str) -> String {
+    let start = span.start.min(text.len());
+    let end = span.end.clamp(start, text.len());
+    if message.starts_with("missing field") {
+        return String::new();
+    }
+    let unknown = message
+        .strip_prefix("unknown field `")
+        .and_then(|rest| rest.split('`').next());
+    let bad_value = ["invalid type: ", "invalid value: "]
+        .iter()
+        .find_map(|p| message.strip_prefix(p))
+        .and_then(|rest| {
+            let quoted = rest.split('"').nth(1).map(|v| format!("\"{v}\""));
+            quoted.or_else(|| rest.split('`').nth(1).map(str::to_string))
+        });
+    let mut offset = start;
+    for line in text[start..end].split_inclusive('\n') {
+        let key = line.trim_start();
+        let hit = match (unknown, &bad_value) {
+            (Some(name), _) => key
+                .strip_prefix(name)
+                .is_some_and(|r| r.trim_start().starts_with('=')),
+            (None, Some(value)) => key.contains(value.as_str()),
+            (None, None) => !key.trim().is_empty(),
+        };
+        if hit {
+            break;
+        }
+        offset += line.len();
+    }
+    if offset >= end {
+        offset = start;
+    }
+    let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let number = text[..line_start].matches('\n').count() + 1;
+    let content = text[line_start..].lines().next().unwrap_or("").trim();
+    format!(" (line {number}: `{content}`)")
 }
 
 /// Sets `key.path=value` in a TOML table; numeric path segments index arrays
@@ -656,7 +695,9 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
                 non_negative(file, &f("c"), *c)?;
                 positive(file, &f("m"), *m)?;
                 positive(file, &f("room_temperature"), *room_temperature)?;
-                if !(melt_temperature > room_temperature) {
+                if melt_temperature.partial_cmp(room_temperature)
+                    != Some(std::cmp::Ordering::Greater)
+                {
                     return bad(
                         &f("melt_temperature"),
                         format!("must exceed room_temperature ({room_temperature} K), got {melt_temperature}"),
@@ -815,7 +856,10 @@ fn check_curve(file: &str, field: &str, c: &Option<Vec<[f64; 2]>>) -> Result<(),
             "a load curve needs at least one [t, value] pair",
         ));
     }
-    if points.windows(2).any(|w| !(w[1][0] > w[0][0])) {
+    if points
+        .windows(2)
+        .any(|w| w[1][0].partial_cmp(&w[0][0]) != Some(std::cmp::Ordering::Greater))
+    {
         return Err(invalid(file, field, "times must increase strictly"));
     }
     Ok(())

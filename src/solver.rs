@@ -105,6 +105,8 @@ pub struct Model {
     pub element_wave_modulus: Vec<f64>,
     /// Reference characteristic length of every point: mean of its elements' V/A_max (m).
     pub point_length: Vec<f64>,
+    /// Which velocity components of each node a kinematic condition prescribes.
+    pub constrained: Vec<[bool; 3]>,
     /// Boundary faces of the FE mesh (for the recording).
     pub surface: Vec<Face>,
     /// Initial temperature (K).
@@ -161,7 +163,7 @@ pub enum Failure {
 /// Energies of the run so far (J).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Energies {
-    /// ½ Σ m v² at the last half step.
+    /// ½ Σ m v² at the current time.
     pub kinetic: f64,
     /// Stress work of the materials.
     pub internal: f64,
@@ -262,6 +264,10 @@ pub struct State {
     pub subcell_stress: Vec<Mat3>,
     /// Sub-cell tensors Vₖ J τₖ Fₖ⁻ᵀ that the sub-cell stencils gather into forces.
     subcell_tensor: Vec<Mat3>,
+    /// The wall that held each node in the last step, if any.
+    pub contact: Vec<Option<u16>>,
+    /// Force each rigid wall exerted on the body over the last step (N).
+    pub wall_forces: Vec<Vec3>,
     /// Work done by loads and kinematic conditions (J).
     pub external_work: f64,
     /// Energy taken by walls (J).
@@ -323,6 +329,14 @@ impl Model {
             .map(|adj| adj.iter().map(|&(e, _)| element_length[e]).sum::<f64>() / adj.len() as f64)
             .collect();
         let surface = mesh.boundary_faces();
+        let mut constrained = vec![[false; 3]; mesh.nodes.len()];
+        for cond in &conditions.kinematic {
+            for &i in &cond.nodes {
+                for c in 0..3 {
+                    constrained[i][c] |= cond.components[c];
+                }
+            }
+        }
         Ok(Model {
             mesh,
             integration,
@@ -335,6 +349,7 @@ impl Model {
             element_volume,
             element_wave_modulus,
             point_length,
+            constrained,
             surface,
             initial_temperature,
         })
@@ -368,6 +383,8 @@ impl State {
             external: vec![Vec3::zeros(); n],
             subcell_stress: vec![Mat3::zeros(); model.integration.subcell_volume.len()],
             subcell_tensor: vec![Mat3::zeros(); model.integration.subcell_volume.len()],
+            contact: vec![None; n],
+            wall_forces: vec![Vec3::zeros(); model.conditions.walls.len()],
             external_work: 0.0,
             contact_energy: 0.0,
             initial_energy: 0.0,
@@ -382,10 +399,31 @@ impl State {
         Ok(state)
     }
 
-    /// Energies now.
+    /// The velocity of node i at the current time t^{n+1}, estimated from the half-step
+    /// velocity and the current acceleration, v^{n+1} = v^{n+½} + ½Δt^{n+½} a^{n+1}; prescribed
+    /// components keep their value and a node held by a wall in the last step does not move
+    /// into it.
+    pub fn velocity_now(&self, model: &Model, i: usize) -> Vec3 {
+        let mut v = self.v[i] + self.force[i] * (0.5 * self.dt_prev / model.mass[i]);
+        for c in 0..3 {
+            if model.constrained[i][c] {
+                v[c] = self.v[i][c];
+            }
+        }
+        if let Some(wall) = self.contact[i].and_then(|w| model.conditions.walls.get(w as usize)) {
+            let approach = v.dot(&wall.normal);
+            if approach < 0.0 {
+                v -= wall.normal * approach;
+            }
+        }
+        v
+    }
+
+    /// Energies now. The kinetic energy uses [`State::velocity_now`], so that every term
+    /// of the balance refers to the same time t^{n+1}.
     pub fn energies(&self, model: &Model) -> Energies {
         let kinetic = fixed_sum(self.v.len(), |i| {
-            0.5 * model.mass[i] * self.v[i].norm_squared()
+            0.5 * model.mass[i] * self.velocity_now(model, i).norm_squared()
         });
         Energies {
             kinetic,
@@ -445,7 +483,10 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
     let t_half = state.time + 0.5 * dt;
     apply_kinematic(model, state, t_half, Some((&v_old, &mut external_work)));
     let mut contact_work = 0.0;
-    for wall in &model.conditions.walls {
+    state.wall_forces.clear();
+    state.contact.iter_mut().for_each(|c| *c = None);
+    for (w, wall) in model.conditions.walls.iter().enumerate() {
+        let mut total = Vec3::zeros();
         for i in 0..state.v.len() {
             let gap = (state.x[i] + dt * state.v[i] - wall.point).dot(&wall.normal);
             if gap < 0.0 {
@@ -453,8 +494,11 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
                 state.v[i] -= wall.normal * (gap / dt);
                 let impulse = model.mass[i] * (state.v[i] - before);
                 contact_work += impulse.dot(&(0.5 * (v_old[i] + state.v[i])));
+                total += impulse;
+                state.contact[i] = Some(w as u16);
             }
         }
+        state.wall_forces.push(total / dt_avg);
     }
     state.external_work += external_work;
     state.contact_energy -= contact_work;
@@ -533,7 +577,7 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                 let (f, f_dot) = ni.points.gradients(i, x, v);
                 let det = f.determinant();
                 work.def_grad = f;
-                if !(det > 0.0) {
+                if !is_positive(det) {
                     return;
                 }
                 let Some(f_inv) = f.try_inverse() else {
@@ -581,8 +625,7 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                 }
                 work.q = q;
                 let f_inv_t = f_inv.transpose();
-                let piola = det * (*sigma - Mat3::identity() * q) * f_inv_t;
-                let mut tensor = volume * piola;
+                let mut subcell_sum = Mat3::zeros();
                 for (slot, k) in range.enumerate() {
                     let (fk, fk_dot) = ni.subcells.gradients(k, x, v);
                     let Some(fk_inv) = fk.try_inverse() else {
@@ -609,9 +652,10 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                         work.stabilization += vk * j_mid * 0.5 * (old + *tau).dot(&strain);
                     }
                     subcell_tensor[slot] = (vk * det) * *tau * fk_inv.transpose();
-                    tensor -= (vk * det) * *tau * f_inv_t;
+                    subcell_sum += vk * *tau;
                 }
-                work.tensor = tensor;
+                let sigma_total = *sigma - Mat3::identity() * q;
+                work.tensor = det * (volume * sigma_total - subcell_sum) * f_inv_t;
             },
         );
     drop(subcell_slices);
@@ -619,7 +663,7 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
     if let Some(node) = state
         .points
         .par_iter()
-        .position_first(|w| !(w.def_grad.determinant() > 0.0))
+        .position_first(|w| !is_positive(w.def_grad.determinant()))
     {
         let det = state.points[node].def_grad.determinant();
         return Err(if det.is_finite() {
@@ -638,11 +682,12 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
             p.add_forces(x, time, &mut state.external);
         }
     }
-    let tensors: Vec<Mat3> = state.points.iter().map(|w| w.tensor).collect();
+    let points = &state.points;
     let subcell_tensor = &state.subcell_tensor;
     let external = &state.external;
     state.force.par_iter_mut().enumerate().for_each(|(j, f)| {
-        let internal = ni.points.gather(j, &tensors) + ni.subcells.gather(j, subcell_tensor);
+        let internal = ni.points.gather(j, |row| points[row].tensor)
+            + ni.subcells.gather(j, |row| subcell_tensor[row]);
         *f = external[j] - internal;
     });
     if let Some(node) = state
@@ -657,6 +702,11 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
         });
     }
     Ok(())
+}
+
+/// x > 0, false for NaN: the test a volume or a det F must pass.
+fn is_positive(x: f64) -> bool {
+    x > 0.0
 }
 
 /// Splits `data` into the consecutive slices `offsets[i]..offsets[i + 1]`.
@@ -680,7 +730,7 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, usize), Fa
         .enumerate()
         .map(|(e, hex)| {
             let (volume, length) = fe::characteristic_length(&hex.map(|i| state.x[i]));
-            if !(volume > 0.0) {
+            if !is_positive(volume) {
                 return (f64::NEG_INFINITY, e, volume);
             }
             let c = (model.element_wave_modulus[e] * volume / model.element_volume[e]).sqrt();

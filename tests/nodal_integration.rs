@@ -1,6 +1,9 @@
 //! Verification of the stabilized nodal integration for FE points (DESIGN §2.7): patch tests,
 //! zero-energy modes and spurious low-energy modes against 2 × 2 × 2-Gauss FE.
 
+// Index loops over nodes and components read like the formulas they check.
+#![allow(clippy::needless_range_loop, clippy::manual_memcpy)]
+
 mod common;
 
 use common::*;

@@ -1,6 +1,9 @@
 //! Verification against analytic and published results: the elastic bar on a rigid wall, the
 //! Taylor bar, objectivity, and determinism across thread counts.
 
+// Index loops over nodes and components read like the formulas they check.
+#![allow(clippy::needless_range_loop, clippy::manual_memcpy)]
+
 mod common;
 
 use std::sync::atomic::AtomicBool;
@@ -46,22 +49,21 @@ fn elastic_bar_on_rigid_wall() {
             d(a).total_cmp(&d(b))
         })
         .unwrap();
-    let bottom = model.mesh.select_nodes(|x| x.z.abs() < 1e-9);
     let mut arrival = None;
     let mut window = Vec::new();
+    // The contact ends with the last step in which the wall pushes on the bar.
     let mut release = None;
     let mut max_error: f64 = 0.0;
     let outcome = run_to_end(&loaded, &model, &mut state, |s, err| {
         max_error = max_error.max(err);
-        let p = kcview::material::pressure(&s.stress[middle]);
+        let p = -s.stress[middle][(2, 2)];
         if arrival.is_none() && p > 0.5 * plateau {
             arrival = Some(s.time);
         }
         if s.time > 0.7 * length / c0 && s.time < 1.3 * length / c0 {
             window.push(p);
         }
-        let vz = bottom.iter().map(|&i| s.v[i].z).sum::<f64>() / bottom.len() as f64;
-        if release.is_none() && s.time > 0.5 * length / c0 && vz > 0.0 {
+        if s.wall_forces[0].z > 0.0 {
             release = Some(s.time);
         }
     });
@@ -77,7 +79,7 @@ fn elastic_bar_on_rigid_wall() {
         (mean / plateau - 1.0).abs() < 0.02,
         "plateau {mean:e} Pa vs ρc0v0 = {plateau:e} Pa"
     );
-    let release = release.expect("the bar leaves the wall");
+    let release = release.expect("the bar touches the wall");
     let contact = 2.0 * length / c0;
     assert!(
         (release / contact - 1.0).abs() < 0.02,

@@ -1,0 +1,170 @@
+//! The `kcview` command line.
+//!
+//! ```text
+//! kcview scenario taylor-bar                    # writes taylor-bar.rrd
+//! kcview scenario my.toml -o out.rrd --threads 2 --set solver.stabilization=0.5
+//! kcview list
+//! kcview check my.toml
+//! ```
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use clap::{Parser, Subcommand};
+use kcview::run::{self, Outcome, RunOptions};
+use kcview::scenario::{self, Method};
+
+#[derive(Parser)]
+#[command(
+    name = "kcview",
+    version,
+    about = "Explicit FE/RKPM dynamics for high-rate fracture, recorded to Rerun (.rrd)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario (a built-in name or a TOML file) and write a Rerun recording.
+    Scenario {
+        /// Built-in scenario name (see `kcview list`) or path to a scenario file.
+        name: String,
+        /// Output recording (default: NAME.rrd in the current folder).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Solver threads (default: all cores). Results are identical for any count.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Override the scenario's method.
+        #[arg(long, value_enum)]
+        method: Option<Method>,
+        /// Override any scenario field, e.g. `--set mesh.axial_divisions=40` or
+        /// `--set material.0.density=8900`; validated like the file. Repeatable.
+        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+        overrides: Vec<String>,
+        /// Also stream the run to a Rerun viewer already running on this machine (start one
+        /// with `rerun`); the file is written as well.
+        #[arg(long)]
+        live: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// List the built-in scenarios.
+    List,
+    /// Validate a scenario file (or built-in name) without running it.
+    Check {
+        /// Built-in scenario name or path to a scenario file.
+        name: String,
+        /// Overrides, as for `scenario`.
+        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+        overrides: Vec<String>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::List => {
+            for (name, text) in scenario::BUILT_IN {
+                let description = scenario::parse(text, name, name, &[])
+                    .map(|l| l.scenario.description)
+                    .unwrap_or_else(|e| format!("(invalid: {e})"));
+                println!("{name:<14} {description}");
+            }
+            ExitCode::SUCCESS
+        }
+        Command::Check { name, overrides } => match scenario::load(&name, &overrides) {
+            Ok(loaded) => match loaded.build() {
+                Ok((model, state)) => {
+                    println!(
+                        "{}: valid ({} points, {} elements, {} materials, first time step {:.3e} s, end time {:.3e} s)",
+                        loaded.source,
+                        model.points(),
+                        model.mesh.hexes.len(),
+                        model.materials.len(),
+                        state.dt,
+                        loaded.scenario.end_time
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(&e.to_string()),
+            },
+            Err(e) => fail(&e.to_string()),
+        },
+        Command::Scenario {
+            name,
+            output,
+            threads,
+            method,
+            mut overrides,
+            live,
+            quiet,
+        } => {
+            if let Some(m) = method {
+                overrides.push(format!("method=\"{}\"", m.name()));
+            }
+            let loaded = match scenario::load(&name, &overrides) {
+                Ok(l) => l,
+                Err(e) => return fail(&e.to_string()),
+            };
+            let threads = threads.unwrap_or_else(|| {
+                std::thread::available_parallelism()
+                    .map(|n| n.get())
+                    .unwrap_or(1)
+            });
+            if threads == 0 {
+                return fail("--threads: must be at least 1");
+            }
+            let output = output.unwrap_or_else(|| PathBuf::from(format!("{}.rrd", loaded.name)));
+            let stop = Arc::new(AtomicBool::new(false));
+            {
+                let stop = stop.clone();
+                let handler = ctrlc::set_handler(move || {
+                    if stop.swap(true, Ordering::Relaxed) {
+                        eprintln!("\nsecond Ctrl-C: exiting without finishing the recording");
+                        std::process::exit(130);
+                    }
+                    eprintln!("\nCtrl-C: stopping after this step and closing the recording…");
+                });
+                if let Err(e) = handler {
+                    eprintln!("warning: Ctrl-C will not stop the run cleanly: {e}");
+                }
+            }
+            let options = RunOptions {
+                threads,
+                output,
+                live,
+                progress: !quiet,
+            };
+            println!(
+                "kcview: {} ({}), method {}, {} thread{}",
+                loaded.name,
+                loaded.source,
+                loaded.scenario.method.name(),
+                threads,
+                if threads == 1 { "" } else { "s" }
+            );
+            match run::run_scenario(&loaded, &options, stop) {
+                Ok(summary) => {
+                    print!("{}", run::summary_text(&summary));
+                    match summary.outcome {
+                        Outcome::Completed => ExitCode::SUCCESS,
+                        Outcome::Interrupted => ExitCode::from(130),
+                        Outcome::Failed(_) => ExitCode::from(3),
+                    }
+                }
+                Err(e) => fail(&e.to_string()),
+            }
+        }
+    }
+}
+
+fn fail(message: &str) -> ExitCode {
+    eprintln!("error: {message}");
+    ExitCode::from(2)
+}

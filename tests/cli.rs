@@ -1,0 +1,138 @@
+//! The command line: bad input gets its own clear message and a non-zero exit, never a panic.
+
+use std::process::Command;
+
+fn kcview(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_kcview"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A copy of the elastic-bar scenario with one edit, written to a temporary file.
+fn edited(dir: &tempfile::TempDir, name: &str, edit: impl Fn(String) -> String) -> String {
+    let text = kcview::scenario::BUILT_IN
+        .iter()
+        .find(|(n, _)| *n == "elastic-bar")
+        .unwrap()
+        .1;
+    let path = dir.path().join(name);
+    std::fs::write(&path, edit(text.to_string())).unwrap();
+    path.display().to_string()
+}
+
+fn assert_clean_failure(code: i32, stderr: &str) {
+    assert_eq!(code, 2, "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn unknown_field_is_named_with_file_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = edited(&dir, "typo.toml", |t| {
+        t.replace("density = 7850.0", "densty = 7850.0")
+    });
+    let (code, _, err) = kcview(&["check", &file]);
+    assert_clean_failure(code, &err);
+    assert!(err.contains(&file), "{err}");
+    assert!(
+        err.contains("material[0]") && err.contains("unknown field `densty`"),
+        "{err}"
+    );
+    assert!(err.contains("line "), "{err}");
+}
+
+#[test]
+fn negative_density_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = edited(&dir, "negative.toml", |t| {
+        t.replace("density = 7850.0", "density = -7850.0")
+    });
+    let (code, _, err) = kcview(&["check", &file]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains(&format!(
+            "{file}: material[0].density: must be positive, got -7850"
+        )),
+        "{err}"
+    );
+}
+
+#[test]
+fn missing_material_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = edited(&dir, "missing.toml", |t| {
+        t.replace("material = \"steel\"", "material = \"aluminium\"")
+    });
+    let (code, _, err) = kcview(&[
+        "scenario",
+        &file,
+        "-o",
+        &dir.path().join("x.rrd").display().to_string(),
+    ]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains("mesh.material: no material named 'aluminium' (defined: steel)"),
+        "{err}"
+    );
+    assert!(!dir.path().join("x.rrd").exists());
+}
+
+#[test]
+fn a_bad_override_is_validated_like_the_file() {
+    let (code, _, err) = kcview(&[
+        "check",
+        "taylor-bar",
+        "--set",
+        "material.0.poisson_ratio=0.7",
+    ]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains("--set material.0.poisson_ratio=0.7") && err.contains("must be in (-1, 0.5)"),
+        "{err}"
+    );
+    let (code, _, err) = kcview(&["check", "taylor-bar", "--set", "mesh.radial_divisions=many"]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains("radial_divisions = \"many\"") && err.contains("expected usize"),
+        "{err}"
+    );
+}
+
+#[test]
+fn methods_not_yet_built_are_refused_with_a_reason() {
+    let (code, _, err) = kcview(&["check", "taylor-bar", "--set", "method=\"rk\""]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains("method") && err.contains("not implemented yet"),
+        "{err}"
+    );
+}
+
+#[test]
+fn unknown_scenario_and_missing_file() {
+    let (code, _, err) = kcview(&["check", "no-such-scenario"]);
+    assert_clean_failure(code, &err);
+    assert!(err.contains("'no-such-scenario' is neither a built-in scenario (elastic-bar, taylor-bar) nor a file"), "{err}");
+}
+
+#[test]
+fn list_and_check_built_ins() {
+    let (code, out, err) = kcview(&["list"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.lines().any(|l| l.starts_with("elastic-bar"))
+            && out.lines().any(|l| l.starts_with("taylor-bar")),
+        "{out}"
+    );
+    for name in ["elastic-bar", "taylor-bar"] {
+        let (code, out, err) = kcview(&["check", name]);
+        assert_eq!(code, 0, "{err}");
+        assert!(out.contains("valid"), "{out}");
+    }
+}

@@ -1,0 +1,94 @@
+//! The recording: a short run is written to a `.rrd`, read back, and compared with the
+//! solver's own values.
+
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use kcview::output;
+use kcview::record;
+use kcview::run::{self, drive, Event, Outcome, RunOptions, Schedule};
+use kcview::scenario;
+
+#[test]
+fn recording_holds_the_layout_the_frames_and_the_solver_values() {
+    let overrides = [
+        "end_time=10e-6",
+        "output.interval=1e-6",
+        "mesh.divisions=[2,2,40]",
+    ]
+    .map(String::from);
+    let loaded = scenario::load("elastic-bar", &overrides).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bar.rrd");
+    let options = RunOptions {
+        threads: 2,
+        output: path.clone(),
+        live: false,
+        progress: false,
+    };
+    let summary = run::run_scenario(&loaded, &options, Arc::new(AtomicBool::new(false))).unwrap();
+    assert_eq!(summary.outcome, Outcome::Completed);
+    // Frames at t = 0, 1, …, 9 µs and the final state at 10 µs.
+    assert_eq!(summary.frames, 11);
+    assert!(summary.bytes > 0 && summary.bytes == std::fs::metadata(&path).unwrap().len());
+
+    let back = record::read_rrd(&path).unwrap();
+    for entity in [
+        "/world/points",
+        "/world/fe_surface",
+        "/world/rigid/wall_0",
+        "/metrics/energy/kinetic",
+        "/metrics/energy/internal",
+        "/metrics/energy/balance_error",
+        "/metrics/dt",
+        "/scenario",
+        "/run/metadata",
+    ] {
+        assert!(
+            back.entity_paths.contains(entity),
+            "missing {entity}: {:?}",
+            back.entity_paths
+        );
+    }
+    assert_eq!(back.frames.len(), 11);
+    let steps: Vec<i64> = back.frames.iter().map(|f| f.step).collect();
+    assert!(steps.windows(2).all(|w| w[0] < w[1]), "{steps:?}");
+
+    // The same run without a recorder gives the solver's own final values.
+    let (model, mut state) = loaded.build().unwrap();
+    let schedule = Schedule {
+        end_time: loaded.scenario.end_time,
+        frame_interval: loaded.frame_interval(),
+        history_every: loaded.scenario.output.history_every,
+    };
+    let outcome = drive(
+        &model,
+        &mut state,
+        &schedule,
+        &AtomicBool::new(false),
+        None,
+        |_: Event<'_>| {},
+    );
+    assert_eq!(outcome, Outcome::Completed);
+    let last = back.frames.last().unwrap();
+    assert_eq!(last.step as u64, state.step);
+    for field in ["pressure", "speed", "R"] {
+        assert_eq!(
+            last.fields[field],
+            output::point_field(&model, &state, field),
+            "field {field}"
+        );
+    }
+    let positions: Vec<[f32; 3]> = state
+        .x
+        .iter()
+        .map(|x| [x.x as f32, x.y as f32, x.z as f32])
+        .collect();
+    assert_eq!(last.positions, positions);
+
+    // The energy history ends with the solver's final kinetic energy.
+    let kinetic = &back.scalars["/metrics/energy/kinetic"];
+    let (step, value) = kinetic[kinetic.len() - 1];
+    assert_eq!(step as u64, state.step);
+    assert_eq!(value, state.energies(&model).kinetic);
+}
