@@ -201,7 +201,7 @@ pub fn run_scenario(
             reason: e.to_string(),
         })?;
     let (model, state) = pool.install(|| loaded.build())?;
-    let setup = setup(loaded, &model, options);
+    let setup = setup(loaded, &model, state.dt, options);
     let sink = if options.live {
         Sink::FileAndLive(options.output.clone())
     } else {
@@ -371,7 +371,7 @@ pub fn make_frame(model: &Model, state: &State, history: History) -> Frame {
     }
 }
 
-fn setup(loaded: &Loaded, model: &Model, options: &RunOptions) -> Setup {
+fn setup(loaded: &Loaded, model: &Model, first_dt: f64, options: &RunOptions) -> Setup {
     let (lo, hi) = model.mesh.bounds();
     let size = (hi - lo).norm();
     let default_color = loaded.scenario.output.color.as_str();
@@ -396,7 +396,7 @@ fn setup(loaded: &Loaded, model: &Model, options: &RunOptions) -> Setup {
             ("threads".into(), options.threads.to_string()),
             ("points".into(), model.points().to_string()),
             ("elements".into(), model.mesh.hexes.len().to_string()),
-            ("first time step (s)".into(), format!("{:.4e}", 0.0)),
+            ("first time step (s)".into(), format!("{:.4e}", first_dt)),
         ],
         surface_triangles: model
             .surface
@@ -428,7 +428,7 @@ fn setup(loaded: &Loaded, model: &Model, options: &RunOptions) -> Setup {
             .map(|w| Wall {
                 point: [w.point.x as f32, w.point.y as f32, w.point.z as f32],
                 normal: [w.normal.x as f32, w.normal.y as f32, w.normal.z as f32],
-                half_size: size as f32,
+                half_size: (0.6 * size) as f32,
             })
             .collect(),
         color_fields,
@@ -466,4 +466,75 @@ pub fn summary_text(s: &RunSummary) -> String {
         s.path.display()
     );
     out
+}
+
+/// One benchmark measurement: the step loop of a scenario, without recording.
+#[derive(Clone, Debug)]
+pub struct BenchResult {
+    /// Solver threads.
+    pub threads: usize,
+    /// µs per node-cycle of each repetition.
+    pub samples: Vec<f64>,
+    /// Steps of one run.
+    pub steps: u64,
+    /// Points of the model.
+    pub points: usize,
+}
+
+impl BenchResult {
+    /// The median of the samples (µs per node-cycle).
+    pub fn median(&self) -> f64 {
+        let mut s = self.samples.clone();
+        s.sort_by(f64::total_cmp);
+        let n = s.len();
+        if n % 2 == 1 {
+            s[n / 2]
+        } else {
+            0.5 * (s[n / 2 - 1] + s[n / 2])
+        }
+    }
+}
+
+/// Times the step loop of `loaded` `repeat` times on each thread count (model building and
+/// output excluded).
+pub fn bench(
+    loaded: &Loaded,
+    threads: &[usize],
+    repeat: usize,
+) -> Result<Vec<BenchResult>, RunError> {
+    let schedule = Schedule {
+        end_time: loaded.scenario.end_time,
+        frame_interval: loaded.scenario.end_time,
+        history_every: loaded.scenario.output.history_every,
+    };
+    let stop = AtomicBool::new(false);
+    let mut results = Vec::new();
+    for &t in threads {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build()
+            .map_err(|e| RunError::Threads {
+                threads: t,
+                reason: e.to_string(),
+            })?;
+        let mut result = BenchResult {
+            threads: t,
+            samples: Vec::new(),
+            steps: 0,
+            points: 0,
+        };
+        for _ in 0..repeat {
+            let (model, mut state) = pool.install(|| loaded.build())?;
+            let start = Instant::now();
+            pool.install(|| drive(&model, &mut state, &schedule, &stop, None, |_| {}));
+            let seconds = start.elapsed().as_secs_f64();
+            result.steps = state.step;
+            result.points = model.points();
+            result
+                .samples
+                .push(seconds * 1e6 / (state.step as f64 * model.points() as f64));
+        }
+        results.push(result);
+    }
+    Ok(results)
 }

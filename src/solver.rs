@@ -20,7 +20,11 @@
 //! Δt = s · min_e L_e / (Q + √(Q² + c²)), Q = C_L c + C_Q L_e max(0, −tr D) (the bulk
 //! viscosity's effect, as in the LS-DYNA theory manual), L_e = V_e / A_max the element's
 //! volume over its largest face, c = √((λ + 2μ)/ρ) at the current density. The safety factor
-//! s defaults to 0.9 (see [`Controls::time_step_safety`] for the measurement).
+//! s defaults to 0.9. Measured (the factor raised past 1 in a test harness): the elastic bar
+//! (ν = 0, 5 × 5 × 0.5 mm elements along the wave) runs stable at s = 1.0 and inverts an
+//! element within 3 µs at s = 1.1; the Taylor bar (6 × 60 divisions) is stable up to s = 1.3
+//! and fails at 1.4. So the critical factor is 1.0–1.1 for the worst case measured, and 0.9
+//! keeps a margin of at least 10 %.
 //!
 //! # Bulk viscosity
 //!
@@ -53,7 +57,8 @@ use crate::{Mat3, Vec3};
 /// Solver controls.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Controls {
-    /// Safety factor s on the critical time step (default 0.9, LS-DYNA's TSSFAC).
+    /// Safety factor s on the critical time step (default 0.9, LS-DYNA's TSSFAC; the measured
+    /// limit is 1.0–1.1, see the module docs).
     pub time_step_safety: f64,
     /// Linear bulk-viscosity coefficient C_L (default 0.06).
     pub bulk_linear: f64,

@@ -5,6 +5,7 @@
 //! kcview scenario my.toml -o out.rrd --threads 2 --set solver.stabilization=0.5
 //! kcview list
 //! kcview check my.toml
+//! kcview bench taylor-bar --threads 1,2 --repeat 3
 //! ```
 
 use std::path::PathBuf;
@@ -56,6 +57,21 @@ enum Command {
     },
     /// List the built-in scenarios.
     List,
+    /// Time the step loop (no recording): median µs per node-cycle over repeated runs.
+    Bench {
+        /// Built-in scenario name or path to a scenario file.
+        #[arg(default_value = "taylor-bar")]
+        name: String,
+        /// Thread counts to measure.
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+        /// Runs per thread count.
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
+        /// Overrides, as for `scenario`.
+        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+        overrides: Vec<String>,
+    },
     /// Validate a scenario file (or built-in name) without running it.
     Check {
         /// Built-in scenario name or path to a scenario file.
@@ -77,6 +93,43 @@ fn main() -> ExitCode {
                 println!("{name:<14} {description}");
             }
             ExitCode::SUCCESS
+        }
+        Command::Bench {
+            name,
+            threads,
+            repeat,
+            overrides,
+        } => {
+            if threads.contains(&0) || repeat == 0 {
+                return fail("--threads and --repeat must be at least 1");
+            }
+            let loaded = match scenario::load(&name, &overrides) {
+                Ok(l) => l,
+                Err(e) => return fail(&e.to_string()),
+            };
+            match run::bench(&loaded, &threads, repeat) {
+                Ok(results) => {
+                    println!(
+                        "{} ({}): step loop only, no recording",
+                        loaded.name, loaded.source
+                    );
+                    for r in &results {
+                        let samples: Vec<String> =
+                            r.samples.iter().map(|s| format!("{s:.3}")).collect();
+                        println!(
+                            "  {} thread{}: median {:.3} µs per node-cycle ({} points × {} steps; runs: {})",
+                            r.threads,
+                            if r.threads == 1 { " " } else { "s" },
+                            r.median(),
+                            r.points,
+                            r.steps,
+                            samples.join(", ")
+                        );
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(&e.to_string()),
+            }
         }
         Command::Check { name, overrides } => match scenario::load(&name, &overrides) {
             Ok(loaded) => match loaded.build() {
