@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use crate::output;
 use crate::record::{self, Frame, History, Message, Setup, Sink, Wall};
 use crate::scenario::{BuildError, Loaded};
-use crate::solver::{self, Energies, Failure, Model, State};
+use crate::solver::{self, BalanceMonitor, Energies, Failure, Model, State};
 
 /// Frames the solver may be ahead of the recorder.
 pub const FRAME_QUEUE: usize = 4;
@@ -31,8 +31,8 @@ pub struct Schedule {
 
 /// What [`drive`] reports to its caller as the run goes.
 pub enum Event<'a> {
-    /// A history sample: energies and the time step now.
-    Sample(&'a State, &'a Energies),
+    /// A history sample: the state, its energies and the balance so far.
+    Sample(&'a State, &'a Energies, &'a BalanceMonitor),
     /// An output frame is due (at t = 0, every frame interval, and at the end).
     Frame(&'a State),
 }
@@ -58,9 +58,11 @@ pub fn drive(
     progress: Option<&Progress>,
     mut on_event: impl FnMut(Event<'_>),
 ) -> Outcome {
-    let sample = |state: &State, on_event: &mut dyn FnMut(Event<'_>)| {
+    let mut balance = BalanceMonitor::default();
+    let mut sample = |state: &State, on_event: &mut dyn FnMut(Event<'_>)| {
         let e = state.energies(model);
-        on_event(Event::Sample(state, &e));
+        balance.record(&e);
+        on_event(Event::Sample(state, &e, &balance));
     };
     sample(state, &mut on_event);
     on_event(Event::Frame(state));
@@ -241,9 +243,9 @@ pub fn run_scenario(
                     &stop,
                     Some(&progress),
                     |event| match event {
-                        Event::Sample(s, e) => {
-                            max_error = max_error.max(e.balance_error());
-                            push_sample(&mut history, s, e);
+                        Event::Sample(s, e, balance) => {
+                            max_error = balance.max_error();
+                            push_sample(&mut history, s, e, balance.last_error());
                         }
                         Event::Frame(s) => {
                             let frame = make_frame(&model, s, std::mem::take(&mut history));
@@ -264,14 +266,19 @@ pub fn run_scenario(
             )
         })
     };
-    let bar = options.progress.then(|| progress_bar(schedule.end_time));
+    let bar = options.progress.then(progress_bar);
+    let started = Instant::now();
     while !worker.is_finished() {
         std::thread::sleep(Duration::from_millis(100));
         if let Some(bar) = &bar {
             let step = progress.step.load(Ordering::Relaxed);
             let time = f64::from_bits(progress.time.load(Ordering::Relaxed));
-            bar.set_position((time * 1e9) as u64);
-            bar.set_message(format!("step {step}"));
+            let rate = step as f64 / started.elapsed().as_secs_f64().max(1e-9);
+            bar.set_position((time / schedule.end_time * PROGRESS_TICKS as f64) as u64);
+            bar.set_message(format!(
+                "t = {:.4e} of {:.4e} s | step {step} | {rate:.0} steps/s",
+                time, schedule.end_time
+            ));
         }
     }
     let (outcome, steps, time, energies, max_balance_error, wall_seconds) =
@@ -316,18 +323,21 @@ pub fn outcome_text(outcome: &Outcome) -> String {
     }
 }
 
-fn progress_bar(end_time: f64) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new((end_time * 1e9) as u64);
+/// Resolution of the progress bar.
+const PROGRESS_TICKS: u64 = 10_000;
+
+fn progress_bar() -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(PROGRESS_TICKS);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
-            "{bar:40.cyan/blue} {percent:>3}% of simulated time | {msg} | {per_sec} | ETA {eta}",
+            "{bar:30.cyan/blue} {percent:>3}% | {msg} | ETA {eta}",
         )
         .expect("the template is valid"),
     );
     bar
 }
 
-fn push_sample(history: &mut History, state: &State, e: &Energies) {
+fn push_sample(history: &mut History, state: &State, e: &Energies, balance_error: f64) {
     let values = [
         e.kinetic,
         e.internal,
@@ -336,7 +346,7 @@ fn push_sample(history: &mut History, state: &State, e: &Energies) {
         e.external_work,
         e.contact,
         e.total(),
-        e.balance_error(),
+        balance_error,
     ];
     if history.series.is_empty() {
         history.series = ENERGY_SERIES
@@ -454,9 +464,9 @@ pub fn summary_text(s: &RunSummary) -> String {
         e.kinetic, e.internal, e.stabilization, e.viscous, e.contact, e.external_work
     );
     out += &format!(
-        "  energy balance error: {:.3e} at the end, {:.3e} at most\n",
-        e.balance_error(),
-        s.max_balance_error
+        "  energy balance error: {:.3e} at most (defect {:.3e} J at the end)\n",
+        s.max_balance_error,
+        e.defect()
     );
     out += &format!(
         "  recording: {} ({} frames, {:.1} MiB)\n  view it:   rerun {}\n",

@@ -35,9 +35,12 @@
 //!
 //! Internal energy is the stress power Σ V J ½(σⁿ + σⁿ⁺¹) : D Δt at the points (independent of
 //! the forces); stabilization energy is the potential Ψ_stab; viscous energy the work of q;
-//! external work and contact work are Σ impulse · ½(v^{n−½} + v^{n+½}). The balance error is
-//! |E_kin + E_int + E_stab + E_visc + E_contact − E₀ − W_ext| / max(E₀ + W_ext, E_kin + …).
-//! It is a measure of the time-integration error, not zero by construction.
+//! external work and contact work are Σ impulse · ½(v^{n−½} + v^{n+½}). All terms are taken
+//! at the half step t^{n+½}, where the leapfrog velocities live. The balance error is the
+//! defect |E_kin + E_int + E_stab + E_visc + E_contact − E₀ − W_ext| over the largest energy
+//! scale max(|E₀ + W_ext|, E_kin + E_int + …) seen so far in the run; the run's error is its
+//! largest defect over its largest scale ([`BalanceMonitor`]). It measures the
+//! time-integration error; it is not zero by construction.
 //!
 //! # Determinism
 //!
@@ -190,14 +193,54 @@ impl Energies {
         self.kinetic + self.internal + self.stabilization + self.viscous + self.contact
     }
 
-    /// The relative energy balance error (see the module docs).
-    pub fn balance_error(&self) -> f64 {
-        let supplied = self.initial + self.external_work;
-        let scale = supplied
+    /// The balance defect E_kin + E_int + E_stab + E_visc + E_contact − E₀ − W_ext (J).
+    pub fn defect(&self) -> f64 {
+        self.total() - (self.initial + self.external_work)
+    }
+
+    /// The energy scale of this moment: max(|E₀ + W_ext|, E_kin + E_int + …) (J).
+    pub fn scale(&self) -> f64 {
+        (self.initial + self.external_work)
             .abs()
             .max(self.total().abs())
-            .max(f64::MIN_POSITIVE);
-        (self.total() - supplied).abs() / scale
+    }
+}
+
+/// The energy balance over a run. A run that starts from rest has almost no energy at first,
+/// so the instantaneous energy is no yardstick: errors are taken relative to the largest energy
+/// scale seen so far, and the run's error is its largest defect over its largest scale.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BalanceMonitor {
+    scale: f64,
+    max_defect: f64,
+    last_error: f64,
+}
+
+impl BalanceMonitor {
+    /// Takes a sample; returns its error |defect| / (largest scale so far).
+    pub fn record(&mut self, e: &Energies) -> f64 {
+        self.scale = self.scale.max(e.scale());
+        self.max_defect = self.max_defect.max(e.defect().abs());
+        self.last_error = ratio(e.defect().abs(), self.scale);
+        self.last_error
+    }
+
+    /// The error of the last sample: its |defect| over the largest scale so far.
+    pub fn last_error(&self) -> f64 {
+        self.last_error
+    }
+
+    /// The run's error so far: the largest |defect| over the largest scale.
+    pub fn max_error(&self) -> f64 {
+        ratio(self.max_defect, self.scale)
+    }
+}
+
+fn ratio(a: f64, b: f64) -> f64 {
+    if b > 0.0 {
+        a / b
+    } else {
+        0.0
     }
 }
 
@@ -218,6 +261,8 @@ pub struct PointWork {
     pub stabilization: f64,
     /// Bulk-viscosity pressure q (Pa).
     pub q: f64,
+    /// The last step's increments of `internal`, `stabilization` and `viscous` (J).
+    pub last: [f64; 3],
 }
 
 impl Default for PointWork {
@@ -230,6 +275,7 @@ impl Default for PointWork {
             viscous: 0.0,
             stabilization: 0.0,
             q: 0.0,
+            last: [0.0; 3],
         }
     }
 }
@@ -269,8 +315,6 @@ pub struct State {
     pub subcell_stress: Vec<Mat3>,
     /// Sub-cell tensors Vₖ J τₖ Fₖ⁻ᵀ that the sub-cell stencils gather into forces.
     subcell_tensor: Vec<Mat3>,
-    /// The wall that held each node in the last step, if any.
-    pub contact: Vec<Option<u16>>,
     /// Force each rigid wall exerted on the body over the last step (N).
     pub wall_forces: Vec<Vec3>,
     /// Work done by loads and kinematic conditions (J).
@@ -388,7 +432,6 @@ impl State {
             external: vec![Vec3::zeros(); n],
             subcell_stress: vec![Mat3::zeros(); model.integration.subcell_volume.len()],
             subcell_tensor: vec![Mat3::zeros(); model.integration.subcell_volume.len()],
-            contact: vec![None; n],
             wall_forces: vec![Vec3::zeros(); model.conditions.walls.len()],
             external_work: 0.0,
             contact_energy: 0.0,
@@ -404,37 +447,19 @@ impl State {
         Ok(state)
     }
 
-    /// The velocity of node i at the current time t^{n+1}, estimated from the half-step
-    /// velocity and the current acceleration, v^{n+1} = v^{n+½} + ½Δt^{n+½} a^{n+1}; prescribed
-    /// components keep their value and a node held by a wall in the last step does not move
-    /// into it.
-    pub fn velocity_now(&self, model: &Model, i: usize) -> Vec3 {
-        let mut v = self.v[i] + self.force[i] * (0.5 * self.dt_prev / model.mass[i]);
-        for c in 0..3 {
-            if model.constrained[i][c] {
-                v[c] = self.v[i][c];
-            }
-        }
-        if let Some(wall) = self.contact[i].and_then(|w| model.conditions.walls.get(w as usize)) {
-            let approach = v.dot(&wall.normal);
-            if approach < 0.0 {
-                v -= wall.normal * approach;
-            }
-        }
-        v
-    }
-
-    /// Energies now. The kinetic energy uses [`State::velocity_now`], so that every term
-    /// of the balance refers to the same time t^{n+1}.
+    /// Energies at the last half step t^{n+½}, where the leapfrog velocities live: the kinetic
+    /// energy from v^{n+½}, the works as accumulated through t^{n+½}, and the point energies
+    /// less half of their last increment (the midpoint of the last step).
     pub fn energies(&self, model: &Model) -> Energies {
         let kinetic = fixed_sum(self.v.len(), |i| {
-            0.5 * model.mass[i] * self.velocity_now(model, i).norm_squared()
+            0.5 * model.mass[i] * self.v[i].norm_squared()
         });
+        let p = &self.points;
         Energies {
             kinetic,
-            internal: fixed_sum(self.points.len(), |i| self.points[i].internal),
-            stabilization: fixed_sum(self.points.len(), |i| self.points[i].stabilization),
-            viscous: fixed_sum(self.points.len(), |i| self.points[i].viscous),
+            internal: fixed_sum(p.len(), |i| p[i].internal - 0.5 * p[i].last[0]),
+            stabilization: fixed_sum(p.len(), |i| p[i].stabilization - 0.5 * p[i].last[1]),
+            viscous: fixed_sum(p.len(), |i| p[i].viscous - 0.5 * p[i].last[2]),
             external_work: self.external_work,
             contact: self.contact_energy,
             initial: self.initial_energy,
@@ -489,8 +514,7 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
     apply_kinematic(model, state, t_half, Some((&v_old, &mut external_work)));
     let mut contact_work = 0.0;
     state.wall_forces.clear();
-    state.contact.iter_mut().for_each(|c| *c = None);
-    for (w, wall) in model.conditions.walls.iter().enumerate() {
+    for wall in &model.conditions.walls {
         let mut total = Vec3::zeros();
         for i in 0..state.v.len() {
             let gap = (state.x[i] + dt * state.v[i] - wall.point).dot(&wall.normal);
@@ -500,7 +524,6 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
                 let impulse = model.mass[i] * (state.v[i] - before);
                 contact_work += impulse.dot(&(0.5 * (v_old[i] + state.v[i])));
                 total += impulse;
-                state.contact[i] = Some(w as u16);
             }
         }
         state.wall_forces.push(total / dt_avg);
@@ -595,6 +618,7 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                 let mut q = 0.0;
                 let mut cap = None;
                 let mut rotation_and_rate = None;
+                let mut increments = [0.0; 3];
                 if dt > 0.0 {
                     let f_mid = f - 0.5 * dt * f_dot;
                     let Some(f_mid_inv) = f_mid.try_inverse() else {
@@ -614,7 +638,7 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                         &(d * dt),
                         dt,
                     );
-                    work.internal += volume * j_mid * 0.5 * (before + *sigma).dot(&d) * dt;
+                    increments[0] = volume * j_mid * 0.5 * (before + *sigma).dot(&d) * dt;
                     let trace_d = d.trace();
                     work.trace_d = trace_d;
                     if trace_d < 0.0 {
@@ -622,7 +646,7 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                         let c = (material.dilatational_modulus() / rho).sqrt();
                         let length = model.point_length[i] * det.cbrt();
                         q = rho * length * (c_q * length * trace_d * trace_d - c_l * c * trace_d);
-                        work.viscous += -volume * j_mid * q * trace_d * dt;
+                        increments[2] = -volume * j_mid * q * trace_d * dt;
                     }
                     cap = material.flow_stress(&history[..material.variables().len()]);
                     let l_end = f_dot * f_inv;
@@ -654,11 +678,15 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                                 *tau -= dev * (1.0 - cap / vm);
                             }
                         }
-                        work.stabilization += vk * j_mid * 0.5 * (old + *tau).dot(&strain);
+                        increments[1] += vk * j_mid * 0.5 * (old + *tau).dot(&strain);
                     }
                     subcell_tensor[slot] = (vk * det) * *tau * fk_inv.transpose();
                     subcell_sum += vk * *tau;
                 }
+                work.internal += increments[0];
+                work.stabilization += increments[1];
+                work.viscous += increments[2];
+                work.last = increments;
                 let sigma_total = *sigma - Mat3::identity() * q;
                 work.tensor = det * (volume * sigma_total - subcell_sum) * f_inv_t;
             },

@@ -26,8 +26,8 @@ fn run_to_end(
     };
     let stop = AtomicBool::new(false);
     drive(model, state, &schedule, &stop, None, |event| {
-        if let Event::Sample(s, e) = event {
-            on_sample(s, e.balance_error());
+        if let Event::Sample(s, _, balance) = event {
+            on_sample(s, balance.max_error());
         }
     })
 }

@@ -1,0 +1,106 @@
+//! Loads and kinematic conditions in a run: pressure on a face set, prescribed velocity with
+//! a load curve, fixed nodes, and the external work they do in the energy balance.
+
+use std::sync::atomic::AtomicBool;
+
+use kcview::run::{drive, Event, Outcome, Schedule};
+use kcview::scenario;
+use kcview::Vec3;
+
+const BLOCK: &str = r#"
+end_time = 20e-6
+[mesh]
+type = "block"
+size = [0.01, 0.01, 0.01]
+divisions = [3, 3, 3]
+material = "steel"
+[[material]]
+name = "steel"
+model = "elastic"
+density = 7850.0
+youngs_modulus = 200e9
+poisson_ratio = 0.3
+"#;
+
+fn run(text: &str) -> (kcview::solver::Model, kcview::solver::State, f64) {
+    let loaded = scenario::parse(text, "test scenario", "test", &[]).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let schedule = Schedule {
+        end_time: loaded.scenario.end_time,
+        frame_interval: loaded.scenario.end_time,
+        history_every: 1,
+    };
+    let mut max_error: f64 = 0.0;
+    let outcome = drive(
+        &model,
+        &mut state,
+        &schedule,
+        &AtomicBool::new(false),
+        None,
+        |e| {
+            if let Event::Sample(_, _, balance) = e {
+                max_error = balance.max_error();
+            }
+        },
+    );
+    assert_eq!(outcome, Outcome::Completed);
+    (model, state, max_error)
+}
+
+/// A free block with a constant pressure p on one face gains the momentum p A t (to 1e-4:
+/// the loaded face's area changes only by the elastic strain, ~ p/E = 5e-6), and the work of
+/// the pressure balances the energy to 1 %.
+#[test]
+fn pressure_on_a_free_block() {
+    let p = 1e6;
+    let text = format!(
+        "{BLOCK}\n[[condition]]\ntype = \"pressure\"\nfaces = {{ plane = \"x\", at = 0.01 }}\npressure = {p}\n"
+    );
+    let (model, state, max_error) = run(&text);
+    // The leapfrog velocities live at t − ½Δt, where the impulse is p A (t − ½Δt).
+    let momentum: Vec3 = (0..model.points())
+        .map(|i| model.mass[i] * state.v[i])
+        .sum();
+    let expected = -p * 1e-4 * (state.time - 0.5 * state.dt_prev);
+    assert!(
+        (momentum.x / expected - 1.0).abs() < 1e-4,
+        "momentum {momentum:?} vs {expected:e}"
+    );
+    assert!(momentum.y.abs() < 1e-9 * expected.abs() && momentum.z.abs() < 1e-9 * expected.abs());
+    let e = state.energies(&model);
+    assert!(e.external_work > 0.0);
+    println!("energy balance error {max_error:.3e}");
+    assert!(max_error < 0.01, "energy balance error {max_error:e}");
+}
+
+/// A block fixed at z = 0 and pulled at z = L with a velocity ramped to 1 m/s over 5 µs: the
+/// driven nodes follow the curve (their displacement is its integral, ½·5 µs·1 m/s + (t − 5 µs)·1 m/s),
+/// the fixed nodes do not move, and the work of the condition balances the energy to 1 %.
+#[test]
+fn prescribed_velocity_with_load_curve_and_fixed_nodes() {
+    let text = format!(
+        "{BLOCK}\n[[condition]]\ntype = \"fixed\"\nnodes = {{ plane = \"z\", at = 0.0 }}\n\n[[condition]]\ntype = \"velocity\"\nnodes = {{ plane = \"z\", at = 0.01 }}\nvelocity = {{ z = 1.0 }}\ncurve = [[0.0, 0.0], [5e-6, 1.0]]\n"
+    );
+    let (model, state, max_error) = run(&text);
+    let t = state.time;
+    let expected = 0.5 * 5e-6 + (t - 5e-6);
+    // The positions integrate the velocity with the midpoint rule, exact on each linear piece
+    // of the curve; only the step across the kink at 5 µs errs, by at most slope · Δt² / 8.
+    let tolerance = (1.0 / 5e-6) * state.dt_first.max(state.dt).powi(2) / 8.0;
+    for i in model.mesh.select_nodes(|x| (x.z - 0.01).abs() < 1e-12) {
+        let u = state.x[i] - model.mesh.nodes[i];
+        assert!(
+            (u.z - expected).abs() < tolerance,
+            "node {i}: uz = {:e}, expected {expected:e} ± {tolerance:e}",
+            u.z
+        );
+        assert!((state.v[i].z - 1.0).abs() < 1e-12);
+    }
+    for i in model.mesh.select_nodes(|x| x.z.abs() < 1e-12) {
+        assert_eq!(state.x[i], model.mesh.nodes[i]);
+    }
+    let e = state.energies(&model);
+    assert!(e.external_work > 0.0);
+    println!("energy balance error {max_error:.3e}");
+    assert!(max_error < 0.01, "energy balance error {max_error:e}");
+}
