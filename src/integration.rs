@@ -29,8 +29,11 @@
 //! for every linear field (the patch tests hold); it is objective (a rigid rotation gives
 //! Dₖ = D_I = 0 and only rotates τₖ). The stabilization work is reported in the energy balance.
 //!
-//! Why this form, by measurement (Taylor bar, quarter model, 6 × 60 divisions, `cargo test
-//! --release --test taylor_bar`; published 21.4 mm / 7.0 mm / ε̄ᵖ 2.5–3.3):
+//! Why this form, by measurement (Taylor bar, quarter model, 6 × 60 divisions unless noted;
+//! `kcview scenario taylor-bar --set mesh.radial_divisions=6 --set mesh.axial_divisions=60
+//! --set solver.stabilization=α` prints the deformed extent and the peak plastic strain; the
+//! total-strain rows are from an earlier version of this module; published 21.4 mm / 7.0 mm /
+//! ε̄ᵖ 2.5–3.3):
 //!
 //! | stabilization | α | final length | footprint radius | peak ε̄ᵖ |
 //! |---|---|---|---|---|

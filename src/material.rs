@@ -127,7 +127,14 @@ impl Material {
     pub fn variables(&self) -> &'static [&'static str] {
         match self {
             Material::Elastic(_) => &[],
-            Material::Plastic(_) => &["plastic_strain", "plastic_strain_rate", "temperature"],
+            Material::Plastic(Plastic {
+                hardening: Hardening::Linear { .. },
+                ..
+            }) => &["plastic_strain", "plastic_strain_rate"],
+            Material::Plastic(Plastic {
+                hardening: Hardening::JohnsonCook { .. },
+                ..
+            }) => &["plastic_strain", "plastic_strain_rate", "temperature"],
         }
     }
 
@@ -143,7 +150,7 @@ impl Material {
             Material::Plastic(p) => Some(p.flow_stress(
                 history[PLASTIC_STRAIN],
                 history[PLASTIC_STRAIN_RATE],
-                history[TEMPERATURE],
+                p.temperature(history),
             )),
         }
     }
@@ -151,8 +158,8 @@ impl Material {
     /// Initial history values at temperature `temperature` (K).
     pub fn initial_history(&self, history: &mut [f64], temperature: f64) {
         history.fill(0.0);
-        if let Material::Plastic(_) = self {
-            history[TEMPERATURE] = temperature;
+        if let Some(slot) = self.variable("temperature") {
+            history[slot] = temperature;
         }
     }
 
@@ -206,6 +213,15 @@ pub fn pressure(sigma: &Mat3) -> f64 {
 }
 
 impl Plastic {
+    /// The temperature in a history (K); materials that do not track it are at 0 K in the
+    /// flow stress, which only Johnson–Cook hardening reads.
+    fn temperature(&self, history: &[f64]) -> f64 {
+        match self.hardening {
+            Hardening::JohnsonCook { .. } => history[TEMPERATURE],
+            Hardening::Linear { .. } => 0.0,
+        }
+    }
+
     /// Flow stress at plastic strain `ep`, plastic strain rate `rate` and temperature `t`.
     pub fn flow_stress(&self, ep: f64, rate: f64, t: f64) -> f64 {
         match self.hardening {
@@ -245,7 +261,7 @@ impl Plastic {
         self.elastic.add_elastic(sigma, strain);
         let (_, mu) = self.elastic.lame();
         let ep = history[PLASTIC_STRAIN];
-        let temperature = history[TEMPERATURE];
+        let temperature = self.temperature(history);
         let s = deviator(sigma);
         let q_trial = (1.5 * s.dot(&s)).sqrt();
         let yield_now = self.flow_stress(ep, 0.0, temperature);

@@ -14,6 +14,7 @@ use crate::output;
 use crate::record::{self, Frame, History, Message, Setup, Sink, Wall};
 use crate::scenario::{BuildError, Loaded};
 use crate::solver::{self, BalanceMonitor, Energies, Failure, Model, State};
+use crate::Vec3;
 
 /// Frames the solver may be ahead of the recorder.
 pub const FRAME_QUEUE: usize = 4;
@@ -27,6 +28,17 @@ pub struct Schedule {
     pub frame_interval: f64,
     /// Steps between history samples.
     pub history_every: u64,
+}
+
+impl Schedule {
+    /// The schedule a scenario asks for.
+    pub fn of(loaded: &Loaded) -> Schedule {
+        Schedule {
+            end_time: loaded.scenario.end_time,
+            frame_interval: loaded.frame_interval(),
+            history_every: loaded.scenario.output.history_every,
+        }
+    }
 }
 
 /// What [`drive`] reports to its caller as the run goes.
@@ -140,6 +152,10 @@ pub struct RunSummary {
     pub energies: Energies,
     /// Largest energy balance error seen in the samples.
     pub max_balance_error: f64,
+    /// Bounding box of the deformed body at the end (m).
+    pub extent: (Vec3, Vec3),
+    /// Largest value of each history variable the materials have, and the point holding it.
+    pub peaks: Vec<(String, f64, usize)>,
     /// Frames written.
     pub frames: usize,
     /// Size of the recording (bytes).
@@ -219,11 +235,7 @@ pub fn run_scenario(
         }
         other => other?,
     };
-    let schedule = Schedule {
-        end_time: loaded.scenario.end_time,
-        frame_interval: loaded.frame_interval(),
-        history_every: loaded.scenario.output.history_every,
-    };
+    let schedule = Schedule::of(loaded);
     let progress = Arc::new(Progress::default());
     let points = model.points();
     let worker = {
@@ -249,21 +261,17 @@ pub fn run_scenario(
                         }
                         Event::Frame(s) => {
                             let frame = make_frame(&model, s, std::mem::take(&mut history));
-                            // A closed channel means the recorder died; its error is reported on join.
-                            let _ = tx.send(Message::Frame(frame));
+                            // A closed channel means the recorder stopped on an error (reported
+                            // when it is joined): computing on would write nothing.
+                            if tx.send(Message::Frame(frame)).is_err() {
+                                stop.store(true, Ordering::Relaxed);
+                            }
                         }
                     },
                 )
             });
             let wall = start.elapsed().as_secs_f64();
-            (
-                outcome,
-                state.step,
-                state.time,
-                state.energies(&model),
-                max_error,
-                wall,
-            )
+            (model, state, outcome, max_error, wall)
         })
     };
     let bar = options.progress.then(progress_bar);
@@ -281,8 +289,9 @@ pub fn run_scenario(
             ));
         }
     }
-    let (outcome, steps, time, energies, max_balance_error, wall_seconds) =
+    let (model, state, outcome, max_balance_error, wall_seconds) =
         worker.join().expect("the solver thread does not panic");
+    let (steps, time, energies) = (state.step, state.time, state.energies(&model));
     if let Some(bar) = bar {
         bar.finish_and_clear();
     }
@@ -308,10 +317,42 @@ pub fn run_scenario(
         wall_seconds,
         energies,
         max_balance_error,
+        extent: bounds(&state.x),
+        peaks: peaks(&model, &state),
         frames: stats.frames,
         bytes: stats.bytes,
         path: stats.path,
     })
+}
+
+fn bounds(x: &[Vec3]) -> (Vec3, Vec3) {
+    let mut lo = Vec3::repeat(f64::INFINITY);
+    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+    for p in x {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    (lo, hi)
+}
+
+fn peaks(model: &Model, state: &State) -> Vec<(String, f64, usize)> {
+    let mut names: Vec<&str> = Vec::new();
+    for m in &model.materials {
+        for v in m.variables() {
+            if !names.contains(v) {
+                names.push(v);
+            }
+        }
+    }
+    names
+        .into_iter()
+        .filter_map(|name| {
+            (0..model.points())
+                .filter_map(|i| state.variable(model, i, name).map(|v| (v, i)))
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(v, i)| (name.to_string(), v, i))
+        })
+        .collect()
 }
 
 /// Text for an outcome.
@@ -468,6 +509,19 @@ pub fn summary_text(s: &RunSummary) -> String {
         s.max_balance_error,
         e.defect()
     );
+    let (lo, hi) = s.extent;
+    out += &format!(
+        "  deformed extent (mm): x [{:.3}, {:.3}]  y [{:.3}, {:.3}]  z [{:.3}, {:.3}]\n",
+        lo.x * 1e3,
+        hi.x * 1e3,
+        lo.y * 1e3,
+        hi.y * 1e3,
+        lo.z * 1e3,
+        hi.z * 1e3
+    );
+    for (name, value, point) in &s.peaks {
+        out += &format!("  peak {name}: {value:.4} at point {point}\n");
+    }
     out += &format!(
         "  recording: {} ({} frames, {:.1} MiB)\n  view it:   rerun {}\n",
         s.path.display(),
@@ -513,9 +567,8 @@ pub fn bench(
     repeat: usize,
 ) -> Result<Vec<BenchResult>, RunError> {
     let schedule = Schedule {
-        end_time: loaded.scenario.end_time,
         frame_interval: loaded.scenario.end_time,
-        history_every: loaded.scenario.output.history_every,
+        ..Schedule::of(loaded)
     };
     let stop = AtomicBool::new(false);
     let mut results = Vec::new();

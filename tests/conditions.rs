@@ -1,9 +1,9 @@
 //! Loads and kinematic conditions in a run: pressure on a face set, prescribed velocity with
 //! a load curve, fixed nodes, and the external work they do in the energy balance.
 
-use std::sync::atomic::AtomicBool;
+mod common;
 
-use kcview::run::{drive, Event, Outcome, Schedule};
+use kcview::run::Outcome;
 use kcview::scenario;
 use kcview::Vec3;
 
@@ -25,26 +25,9 @@ poisson_ratio = 0.3
 fn run(text: &str) -> (kcview::solver::Model, kcview::solver::State, f64) {
     let loaded = scenario::parse(text, "test scenario", "test", &[]).unwrap();
     let (model, mut state) = loaded.build().unwrap();
-    let schedule = Schedule {
-        end_time: loaded.scenario.end_time,
-        frame_interval: loaded.scenario.end_time,
-        history_every: 1,
-    };
-    let mut max_error: f64 = 0.0;
-    let outcome = drive(
-        &model,
-        &mut state,
-        &schedule,
-        &AtomicBool::new(false),
-        None,
-        |e| {
-            if let Event::Sample(_, _, balance) = e {
-                max_error = balance.max_error();
-            }
-        },
-    );
+    let (outcome, error) = common::run_to_end(&loaded, &model, &mut state, |_| {});
     assert_eq!(outcome, Outcome::Completed);
-    (model, state, max_error)
+    (model, state, error)
 }
 
 /// A free block with a constant pressure p on one face gains the momentum p A t (to 1e-4:

@@ -1,12 +1,14 @@
 //! The recording: a short run is written to a `.rrd`, read back, and compared with the
 //! solver's own values.
 
+mod common;
+
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use kcview::output;
 use kcview::record;
-use kcview::run::{self, drive, Event, Outcome, RunOptions, Schedule};
+use kcview::run::{self, Outcome, RunOptions};
 use kcview::scenario;
 
 #[test]
@@ -56,19 +58,7 @@ fn recording_holds_the_layout_the_frames_and_the_solver_values() {
 
     // The same run without a recorder gives the solver's own final values.
     let (model, mut state) = loaded.build().unwrap();
-    let schedule = Schedule {
-        end_time: loaded.scenario.end_time,
-        frame_interval: loaded.frame_interval(),
-        history_every: loaded.scenario.output.history_every,
-    };
-    let outcome = drive(
-        &model,
-        &mut state,
-        &schedule,
-        &AtomicBool::new(false),
-        None,
-        |_: Event<'_>| {},
-    );
+    let (outcome, _) = common::run_to_end(&loaded, &model, &mut state, |_| {});
     assert_eq!(outcome, Outcome::Completed);
     let last = back.frames.last().unwrap();
     assert_eq!(last.step as u64, state.step);

@@ -6,31 +6,11 @@
 
 mod common;
 
-use std::sync::atomic::AtomicBool;
-
-use kcview::run::{drive, Event, Outcome, Schedule};
+use common::run_to_end;
+use kcview::run::Outcome;
 use kcview::scenario;
-use kcview::solver::{self, Model, State};
+use kcview::solver::{self, State};
 use kcview::{Mat3, Vec3};
-
-fn run_to_end(
-    loaded: &scenario::Loaded,
-    model: &Model,
-    state: &mut State,
-    mut on_sample: impl FnMut(&State, f64),
-) -> Outcome {
-    let schedule = Schedule {
-        end_time: loaded.scenario.end_time,
-        frame_interval: loaded.frame_interval(),
-        history_every: 1,
-    };
-    let stop = AtomicBool::new(false);
-    drive(model, state, &schedule, &stop, None, |event| {
-        if let Event::Sample(s, _, balance) = event {
-            on_sample(s, balance.max_error());
-        }
-    })
-}
 
 /// An elastic bar (ν = 0, so exactly one-dimensional) strikes a rigid wall at v0 = 10 m/s.
 /// Analytic: the wave reaches the middle at L/(2 c0), the stress behind it is ρ c0 v0, the
@@ -53,9 +33,7 @@ fn elastic_bar_on_rigid_wall() {
     let mut window = Vec::new();
     // The contact ends with the last step in which the wall pushes on the bar.
     let mut release = None;
-    let mut max_error: f64 = 0.0;
-    let outcome = run_to_end(&loaded, &model, &mut state, |s, err| {
-        max_error = max_error.max(err);
+    let (outcome, max_error) = run_to_end(&loaded, &model, &mut state, |s| {
         let p = -s.stress[middle][(2, 2)];
         if arrival.is_none() && p > 0.5 * plateau {
             arrival = Some(s.time);
@@ -116,10 +94,7 @@ fn taylor_bar_final_shape() {
         (initial_kinetic / 59.95 - 1.0).abs() < 1e-3,
         "initial kinetic energy {initial_kinetic} J"
     );
-    let mut max_error: f64 = 0.0;
-    let outcome = run_to_end(&loaded, &model, &mut state, |_, err| {
-        max_error = max_error.max(err)
-    });
+    let (outcome, max_error) = run_to_end(&loaded, &model, &mut state, |_| {});
     assert_eq!(outcome, Outcome::Completed);
     let length = state.x.iter().map(|x| x.z).fold(f64::MIN, f64::max);
     let radius = state.x.iter().map(|x| x.x.hypot(x.y)).fold(0.0, f64::max);
@@ -208,7 +183,7 @@ fn one_and_two_threads_are_bit_identical() {
         pool.install(|| {
             let (model, mut state) = loaded.build().unwrap();
             assert_eq!(
-                run_to_end(&loaded, &model, &mut state, |_, _| {}),
+                run_to_end(&loaded, &model, &mut state, |_| {}).0,
                 Outcome::Completed
             );
             state
@@ -234,4 +209,74 @@ fn one_and_two_threads_are_bit_identical() {
         b.history.iter().map(|h| h.to_bits()).collect::<Vec<_>>()
     );
     assert_eq!((a.step, a.time.to_bits()), (b.step, b.time.to_bits()));
+}
+
+/// Johnson–Cook copper (Johnson & Cook 1983, DESIGN §3.1) in the Taylor bar: the run keeps
+/// its energy balance (1 %), and adiabatic heating ties temperature to plastic strain at the
+/// hottest point, ΔT = χ/(ρ c_v) ∫ σ_y dε̄ᵖ, so ΔT lies between χ σ_min ε̄ᵖ/(ρ c_v) and
+/// χ σ_max ε̄ᵖ/(ρ c_v), with σ_min = A (1 − T*ᵐ) and σ_max = (A + B ε̄ᵖⁿ)(1 + C ln ε̇*_max).
+#[test]
+fn johnson_cook_taylor_bar_heats_adiabatically() {
+    let builtin = scenario::BUILT_IN
+        .iter()
+        .find(|(n, _)| *n == "taylor-bar")
+        .unwrap()
+        .1;
+    let start = builtin.find("[[material]]").unwrap();
+    let end = builtin[start..].find("[[condition]]").unwrap() + start;
+    let copper = r#"[[material]]
+name = "copper"
+model = "johnson-cook"
+density = 8960.0
+youngs_modulus = 124e9
+poisson_ratio = 0.34
+a = 90e6
+b = 292e6
+n = 0.31
+c = 0.025
+m = 1.09
+melt_temperature = 1356.0
+specific_heat = 383.0
+
+"#;
+    let text = format!("{}{copper}{}", &builtin[..start], &builtin[end..]);
+    let overrides = [
+        "end_time=30e-6",
+        "mesh.radial_divisions=4",
+        "mesh.axial_divisions=40",
+    ]
+    .map(String::from);
+    let loaded = scenario::parse(&text, "johnson-cook taylor bar", "jc", &overrides).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    // The largest plastic strain rate any return mapping used, sampled every step.
+    let mut max_rate: f64 = 0.0;
+    let (outcome, error) = run_to_end(&loaded, &model, &mut state, |s| {
+        for i in 0..model.points() {
+            max_rate = max_rate.max(s.variable(&model, i, "plastic_strain_rate").unwrap());
+        }
+    });
+    assert_eq!(outcome, Outcome::Completed);
+    assert!(error < 0.01, "energy balance error {error:e}");
+    let (hottest, temperature) = (0..model.points())
+        .map(|i| (i, state.variable(&model, i, "temperature").unwrap()))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    let strain = state.variable(&model, hottest, "plastic_strain").unwrap();
+    let (chi, rho, cv) = (0.9, 8960.0, 383.0);
+    let homologous = (temperature - 293.0) / (1356.0 - 293.0);
+    let sigma_min = 90e6 * (1.0 - homologous.powf(1.09));
+    // Along the hottest point's path ε̄ᵖ and T only grow, so the final values bound the strain
+    // and thermal factors; the rate factor is bounded by the largest rate of the run.
+    let sigma_max = (90e6 + 292e6 * strain.powf(0.31)) * (1.0 + 0.025 * max_rate.max(1.0).ln());
+    let rise = temperature - 293.0;
+    let (low, high) = (
+        chi * sigma_min * strain / (rho * cv),
+        chi * sigma_max * strain / (rho * cv),
+    );
+    println!("johnson-cook: hottest point ε̄ᵖ = {strain:.3}, ΔT = {rise:.1} K, bounds [{low:.1}, {high:.1}] K; energy error {error:.2e}");
+    assert!(strain > 0.5, "the impact face flows: ε̄ᵖ = {strain}");
+    assert!(
+        rise >= low && rise <= high,
+        "ΔT = {rise} K outside [{low}, {high}] K"
+    );
 }

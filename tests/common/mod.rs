@@ -1,9 +1,13 @@
 //! Helpers shared by the verification tests.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
+
+use std::sync::atomic::AtomicBool;
 
 use kcview::bc::Conditions;
 use kcview::material::{Elastic, Material};
 use kcview::mesh::Mesh;
+use kcview::run::{drive, Event, Outcome, Schedule};
+use kcview::scenario::Loaded;
 use kcview::solver::{self, Controls, Model, State};
 use kcview::{Mat3, Vec3};
 
@@ -152,4 +156,34 @@ pub fn modes(k: &nalgebra::DMatrix<f64>, mass: &[f64]) -> (Vec<f64>, nalgebra::D
 /// A general linear map, small enough for the linear tests.
 pub fn small_gradient() -> Mat3 {
     1e-4 * Mat3::new(1.0, 0.3, -0.2, 0.5, -0.7, 0.4, -0.1, 0.6, 0.9)
+}
+
+/// Runs a loaded scenario to its end without recording, sampling every step; calls
+/// `on_sample` with the state and the run's energy balance error so far. Returns the outcome
+/// and the run's energy balance error.
+pub fn run_to_end(
+    loaded: &Loaded,
+    model: &Model,
+    state: &mut State,
+    mut on_sample: impl FnMut(&State),
+) -> (Outcome, f64) {
+    let schedule = Schedule {
+        history_every: 1,
+        ..Schedule::of(loaded)
+    };
+    let mut error = 0.0;
+    let outcome = drive(
+        model,
+        state,
+        &schedule,
+        &AtomicBool::new(false),
+        None,
+        |event| {
+            if let Event::Sample(s, _, balance) = event {
+                error = balance.max_error();
+                on_sample(s);
+            }
+        },
+    );
+    (outcome, error)
 }
