@@ -19,8 +19,11 @@
 //! τₖ ← Q τₖ Qᵀ + α C : (Dₖ − D_I) Δt,   then |dev τₖ|_vM ≤ σ_flow(I) for plastic materials,
 //!
 //! Q the point's Hughes–Winget rotation, C the isotropic elastic tensor of the point's
-//! material, Dₖ − D_I = sym(Ḟₖ Fₖ⁻¹ − Ḟ_I F_I⁻¹) with both at the end of the step (so the
-//! difference vanishes for every linear field and is exactly objective). Its forces follow from the power Σₖ Vₖ J τₖ : (Dₖ − D_I):
+//! material, Dₖ − D_I = sym(Ḟₖ Fₖ⁻¹ − Ḟ_I F_I⁻¹) with both at the end of the step: the
+//! difference vanishes for every linear field and is exactly objective (a superposed spin
+//! cancels), and taking F at the end rather than at mid-step, as the material does, saves an
+//! inverse per sub-cell at the price of first-order time accuracy in this numerical term only.
+//! Its forces follow from the power Σₖ Vₖ J τₖ : (Dₖ − D_I):
 //!
 //! f_J = Σₖ Vₖ J τₖ Fₖ⁻ᵀ g^k_J − Σ_I (Σ_{k∈I} Vₖ J τₖ F_I⁻ᵀ) g_IJ.
 //!

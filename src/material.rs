@@ -372,6 +372,30 @@ mod tests {
         assert!((q - y).abs() / y < 1e-9, "q = {q}, y = {y}");
     }
 
+    /// Adiabatic heating is exactly ΔT = Σ χ σ_y Δε̄ᵖ / (ρ c_v) with σ_y the flow stress the
+    /// return mapping landed on (to 1e-12 relative over 300 steps).
+    #[test]
+    fn adiabatic_heating_is_the_plastic_work_fraction() {
+        let p = copper_jc();
+        let m = Material::Plastic(p);
+        let mut sigma = Mat3::zeros();
+        let mut h = [0.0; 3];
+        m.initial_history(&mut h, 293.0);
+        let d = Mat3::new(2e4, 3e3, 0.0, 3e3, -1e4, 0.0, 0.0, 0.0, -1e4);
+        let mut expected = 293.0;
+        for _ in 0..300 {
+            let before = h[0];
+            m.update(&mut sigma, &mut h, &d, &Mat3::zeros(), 1e-7);
+            expected += 0.9 * von_mises(&sigma) * (h[0] - before) / (8960.0 * 383.0);
+        }
+        assert!(h[0] > 0.3);
+        assert!(
+            (h[2] - expected).abs() < 1e-12 * expected,
+            "T = {}, expected {expected}",
+            h[2]
+        );
+    }
+
     #[test]
     fn linear_hardening_uniaxial_tangent() {
         let e = Elastic {

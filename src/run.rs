@@ -78,7 +78,9 @@ pub fn drive(
     };
     sample(state, &mut on_event);
     on_event(Event::Frame(state));
-    let mut next_frame = schedule.frame_interval;
+    // Frame k is due at k · interval, with a slack of 1e-9 interval for round-off.
+    let interval = schedule.frame_interval;
+    let mut next_frame: f64 = 1.0;
     let outcome = loop {
         if state.time >= schedule.end_time * (1.0 - 1e-12) {
             break Outcome::Completed;
@@ -97,13 +99,10 @@ pub fn drive(
         if state.step.is_multiple_of(schedule.history_every) {
             sample(state, &mut on_event);
         }
-        if state.time >= next_frame * (1.0 - 1e-12)
-            && state.time < schedule.end_time * (1.0 - 1e-12)
-        {
+        let due = state.time / interval + 1e-9;
+        if due >= next_frame && state.time < schedule.end_time * (1.0 - 1e-12) {
             on_event(Event::Frame(state));
-            while next_frame <= state.time * (1.0 + 1e-12) {
-                next_frame += schedule.frame_interval;
-            }
+            next_frame = due.floor() + 1.0;
         }
     };
     if !state.step.is_multiple_of(schedule.history_every) {

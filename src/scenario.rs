@@ -441,12 +441,17 @@ pub fn parse(
     default_name: &str,
     overrides: &[String],
 ) -> Result<Loaded, ScenarioError> {
-    let scenario = deserialize(text, source)?;
+    let mut table: toml::Table = deserialize(text, source, true)?;
     let (scenario, text, source) = if overrides.is_empty() {
-        (scenario, text.to_string(), source.to_string())
+        check_finite(&table, source)?;
+        (
+            deserialize(text, source, true)?,
+            text.to_string(),
+            source.to_string(),
+        )
     } else {
-        let mut table: toml::Table =
-            toml::from_str(text).map_err(|e| invalid(source, "", e.message()))?;
+        // Overrides apply to the document before it is read, so they can also supply a
+        // missing field or replace a bad one.
         for o in overrides {
             apply_override(&mut table, o).map_err(|reason| ScenarioError::Invalid {
                 file: "--set".into(),
@@ -455,8 +460,10 @@ pub fn parse(
             })?;
         }
         let with = format!("{source} with --set {}", overrides.join(" --set "));
+        check_finite(&table, &with)?;
         let effective = toml::to_string(&table).map_err(|e| invalid(&with, "", &e.to_string()))?;
-        (deserialize(&effective, &with)?, effective, with)
+        // Line numbers of the re-written document would not match the user's file.
+        (deserialize(&effective, &with, false)?, effective, with)
     };
     validate(&scenario, &source)?;
     let name = scenario
@@ -471,6 +478,34 @@ pub fn parse(
     })
 }
 
+/// Refuses NaN and infinite numbers anywhere in the document (TOML allows `nan` and `inf`).
+fn check_finite(table: &toml::Table, source: &str) -> Result<(), ScenarioError> {
+    fn walk(value: &toml::Value, path: &str) -> Result<(), (String, f64)> {
+        match value {
+            toml::Value::Float(x) if !x.is_finite() => Err((path.to_string(), *x)),
+            toml::Value::Array(items) => items
+                .iter()
+                .enumerate()
+                .try_for_each(|(i, v)| walk(v, &format!("{path}[{i}]"))),
+            toml::Value::Table(t) => t.iter().try_for_each(|(k, v)| {
+                walk(
+                    v,
+                    &if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    },
+                )
+            }),
+            _ => Ok(()),
+        }
+    }
+    table
+        .iter()
+        .try_for_each(|(k, v)| walk(v, k))
+        .map_err(|(field, x)| invalid(source, &field, &format!("must be a finite number, got {x}")))
+}
+
 fn invalid(file: &str, field: &str, reason: &str) -> ScenarioError {
     ScenarioError::Invalid {
         file: file.into(),
@@ -483,8 +518,13 @@ fn invalid(file: &str, field: &str, reason: &str) -> ScenarioError {
     }
 }
 
-/// Deserializes with the path of the offending field and the line of the error.
-fn deserialize(text: &str, source: &str) -> Result<Scenario, ScenarioError> {
+/// Deserializes with the path of the offending field and the line of the error (its number
+/// too when `numbered`).
+fn deserialize<T: serde::de::DeserializeOwned>(
+    text: &str,
+    source: &str,
+    numbered: bool,
+) -> Result<T, ScenarioError> {
     let de = toml::Deserializer::new(text);
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
@@ -492,7 +532,7 @@ fn deserialize(text: &str, source: &str) -> Result<Scenario, ScenarioError> {
         let message = inner.message().trim().to_string();
         let line = inner
             .span()
-            .map(|span| offending_line(text, span, &message))
+            .map(|span| offending_line(text, span, &message, numbered))
             .unwrap_or_default();
         let field = if path == "." { String::new() } else { path };
         invalid(source, &field, &format!("{message}{line}"))
@@ -502,7 +542,12 @@ fn deserialize(text: &str, source: &str) -> Result<Scenario, ScenarioError> {
 /// " (line N: `text`)" for the line of `span` that the error is about: the line of the
 /// unknown key or of the bad value when the message names one (serde reports an internally
 /// tagged table's whole span), else the first line of the span; nothing for a missing field.
-fn offending_line(text: &str, span: std::ops::Range<usize>, message: &str) -> String {
+fn offending_line(
+    text: &str,
+    span: std::ops::Range<usize>,
+    message: &str,
+    numbered: bool,
+) -> String {
     let start = span.start.min(text.len());
     let end = span.end.clamp(start, text.len());
     if message.starts_with("missing field") {
@@ -539,7 +584,11 @@ fn offending_line(text: &str, span: std::ops::Range<usize>, message: &str) -> St
     let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
     let number = text[..line_start].matches('\n').count() + 1;
     let content = text[line_start..].lines().next().unwrap_or("").trim();
-    format!(" (line {number}: `{content}`)")
+    if numbered {
+        format!(" (line {number}: `{content}`)")
+    } else {
+        format!(" (at `{content}`)")
+    }
 }
 
 /// Sets `key.path=value` in a TOML table; numeric path segments index arrays
@@ -606,6 +655,15 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     positive(file, "end_time", s.end_time)?;
     if let Some(dt) = s.output.interval {
         positive(file, "output.interval", dt)?;
+        if s.end_time / dt > MAX_FRAMES {
+            return bad(
+                "output.interval",
+                format!(
+                    "{dt} s gives {:.0} frames; at most {MAX_FRAMES:.0} per run",
+                    s.end_time / dt
+                ),
+            );
+        }
     }
     if s.output.history_every == 0 {
         return bad("output.history_every", "must be at least 1".into());
@@ -638,7 +696,15 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
         "solver.bulk_viscosity_quadratic",
         sv.bulk_viscosity_quadratic,
     )?;
-    non_negative(file, "solver.stabilization", sv.stabilization)?;
+    if !(0.0..=1.0).contains(&sv.stabilization) {
+        return bad(
+            "solver.stabilization",
+            format!(
+                "must be in [0, 1] (1 integrates the octants exactly; more would outrun the stable time step), got {}",
+                sv.stabilization
+            ),
+        );
+    }
     if s.material.is_empty() {
         return bad("material", "at least one [[material]] is needed".into());
     }
@@ -727,6 +793,8 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
             if divisions.contains(&0) {
                 return bad("mesh.divisions", "every division must be at least 1".into());
             }
+            let points: u128 = divisions.iter().map(|&d| d as u128 + 1).product();
+            too_many_points(file, "mesh.divisions", points)?;
             material
         }
         MeshSection::Cylinder {
@@ -748,6 +816,10 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
             if *axial_divisions == 0 {
                 return bad("mesh.axial_divisions", "must be at least 1".into());
             }
+            // A full disc has fewer than 4 (radial + 1)² nodes per layer.
+            let points =
+                4 * (*radial_divisions as u128 + 1).pow(2) * (*axial_divisions as u128 + 1);
+            too_many_points(file, "mesh", points)?;
             material
         }
     };
@@ -795,6 +867,24 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
                 check_curve(file, &f("curve"), curve)?;
             }
         }
+    }
+    Ok(())
+}
+
+/// The most frames a run may write.
+const MAX_FRAMES: f64 = 1e6;
+
+/// The most points a model may have: about 5 kB each (stencils, sub-cells, state) keeps
+/// 4 million within a 24 GiB machine.
+pub const MAX_POINTS: u128 = 4_000_000;
+
+fn too_many_points(file: &str, field: &str, points: u128) -> Result<(), ScenarioError> {
+    if points > MAX_POINTS {
+        return Err(invalid(
+            file,
+            field,
+            &format!("gives up to {points} points; at most {MAX_POINTS} fit in memory"),
+        ));
     }
     Ok(())
 }

@@ -17,8 +17,9 @@
 //!
 //! # Time step
 //!
-//! Δt = s · min_e L_e / (Q + √(Q² + c²)), Q = C_L c + C_Q L_e max(0, −tr D) (the bulk
-//! viscosity's effect, as in the LS-DYNA theory manual), L_e = V_e / A_max the element's
+//! Δt = s · min_e L_e / (Q + √(Q² + c²)), Q = C_L c + C_Q L_e |tr D| in compression and 0 in
+//! expansion (the bulk viscosity's effect, as in the LS-DYNA theory manual), tr D the most
+//! compressive of the element's points, L_e = V_e / A_max the element's
 //! volume over its largest face, c = √((λ + 2μ)/ρ) at the current density. The safety factor
 //! s defaults to 0.9. Measured (the factor raised past 1 in a test harness): the elastic bar
 //! (ν = 0, 5 × 5 × 0.5 mm elements along the wave) runs stable at s = 1.0 and inverts an
@@ -34,7 +35,8 @@
 //! # Energy balance
 //!
 //! Internal energy is the stress power Σ V J ½(σⁿ + σⁿ⁺¹) : D Δt at the points (independent of
-//! the forces); stabilization energy is the potential Ψ_stab; viscous energy the work of q;
+//! the forces); stabilization energy is the work of the sub-cell stabilization stresses
+//! (stored and, where they are capped, dissipated); viscous energy the work of q;
 //! external work and contact work are Σ impulse · ½(v^{n−½} + v^{n+½}). All terms are taken
 //! at the half step t^{n+½}, where the leapfrog velocities live. The balance error is the
 //! defect |E_kin + E_int + E_stab + E_visc + E_contact − E₀ − W_ext| over the largest energy
@@ -135,13 +137,15 @@ pub enum Failure {
         volume: f64,
     },
     /// The deformation gradient at a point is no longer invertible.
-    #[error("point {node} inverted at t = {time:.6e} s (det F = {det:.3e})")]
+    #[error("point {node} inverted at t = {time:.6e} s ({part}: det F = {det:.3e})")]
     InvertedPoint {
         /// Node index.
         node: usize,
         /// Simulated time (s).
         time: f64,
-        /// det F.
+        /// Which deformation gradient: the point's, at mid-step, or one of its octants'.
+        part: &'static str,
+        /// Its determinant.
         det: f64,
     },
     /// A non-finite value appeared.
@@ -153,6 +157,14 @@ pub enum Failure {
         time: f64,
         /// Which quantity.
         what: &'static str,
+    },
+    /// The initial state has no usable stable time step.
+    #[error("no usable stable time step ({dt:e} s at element {element}): check the densities and elastic moduli")]
+    NoTimeStep {
+        /// The element that sets the step.
+        element: usize,
+        /// The step (s).
+        dt: f64,
     },
     /// The stable time step fell below the collapse limit.
     #[error("time step collapsed to {dt:.3e} s (limit {limit:.3e} s) at element {element}, t = {time:.6e} s")]
@@ -171,11 +183,11 @@ pub enum Failure {
 /// Energies of the run so far (J).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Energies {
-    /// ½ Σ m v² at the current time.
+    /// ½ Σ m v² at the last half step t^{n+½}.
     pub kinetic: f64,
     /// Stress work of the materials.
     pub internal: f64,
-    /// The stabilization potential Ψ_stab.
+    /// Work of the stabilization stresses.
     pub stabilization: f64,
     /// Work of the bulk viscosity (dissipated).
     pub viscous: f64,
@@ -263,6 +275,9 @@ pub struct PointWork {
     pub q: f64,
     /// The last step's increments of `internal`, `stabilization` and `viscous` (J).
     pub last: [f64; 3],
+    /// Set when a deformation gradient of the point is not invertible: which one, and its
+    /// determinant.
+    pub inverted: Option<(&'static str, f64)>,
 }
 
 impl Default for PointWork {
@@ -276,6 +291,7 @@ impl Default for PointWork {
             stabilization: 0.0,
             q: 0.0,
             last: [0.0; 3],
+            inverted: None,
         }
     }
 }
@@ -440,6 +456,9 @@ impl State {
         apply_kinematic(model, &mut state, 0.0, None);
         compute_forces(model, &mut state, 0.0)?;
         let (dt, element) = stable_time_step(model, &state)?;
+        if !(dt.is_finite() && is_positive(dt)) {
+            return Err(Failure::NoTimeStep { element, dt });
+        }
         state.dt = dt;
         state.dt_first = dt;
         state.dt_element = element;
@@ -502,13 +521,7 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
         .zip(model.mass.par_iter())
         .map(|((v, f), m)| v + f * (dt_avg / m))
         .collect();
-    // Work of the external forces over the step.
     let mut external_work = 0.0;
-    if !model.conditions.pressures.is_empty() {
-        for i in 0..v.len() {
-            external_work += dt_avg * state.external[i].dot(&(0.5 * (v_old[i] + v[i])));
-        }
-    }
     state.v = std::mem::take(&mut v);
     let t_half = state.time + 0.5 * dt;
     apply_kinematic(model, state, t_half, Some((&v_old, &mut external_work)));
@@ -527,6 +540,12 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
             }
         }
         state.wall_forces.push(total / dt_avg);
+    }
+    // Work of the loads over the step, with the final half-step velocities.
+    if !model.conditions.pressures.is_empty() {
+        for i in 0..state.v.len() {
+            external_work += dt_avg * state.external[i].dot(&(0.5 * (v_old[i] + state.v[i])));
+        }
     }
     state.external_work += external_work;
     state.contact_energy -= contact_work;
@@ -605,11 +624,9 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                 let (f, f_dot) = ni.points.gradients(i, x, v);
                 let det = f.determinant();
                 work.def_grad = f;
-                if !is_positive(det) {
-                    return;
-                }
-                let Some(f_inv) = f.try_inverse() else {
-                    work.def_grad = Mat3::zeros();
+                work.inverted = None;
+                let (true, Some(f_inv)) = (is_positive(det), f.try_inverse()) else {
+                    work.inverted = Some(("point", det));
                     return;
                 };
                 let volume = ni.volume[i];
@@ -621,14 +638,14 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                 let mut increments = [0.0; 3];
                 if dt > 0.0 {
                     let f_mid = f - 0.5 * dt * f_dot;
-                    let Some(f_mid_inv) = f_mid.try_inverse() else {
-                        work.def_grad = Mat3::zeros();
+                    let j_mid = f_mid.determinant();
+                    let (true, Some(f_mid_inv)) = (is_positive(j_mid), f_mid.try_inverse()) else {
+                        work.inverted = Some(("mid-step", j_mid));
                         return;
                     };
                     let l = f_dot * f_mid_inv;
                     let d = 0.5 * (l + l.transpose());
                     let w = 0.5 * (l - l.transpose());
-                    let j_mid = f_mid.determinant();
                     let rotation = material::hughes_winget(&w, dt);
                     *sigma = rotation * *sigma * rotation.transpose();
                     let before = *sigma;
@@ -646,8 +663,9 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                         let c = (material.dilatational_modulus() / rho).sqrt();
                         let length = model.point_length[i] * det.cbrt();
                         q = rho * length * (c_q * length * trace_d * trace_d - c_l * c * trace_d);
-                        increments[2] = -volume * j_mid * q * trace_d * dt;
                     }
+                    // The force at tⁿ carried the previous q, the force at tⁿ⁺¹ carries this one.
+                    increments[2] = -volume * j_mid * 0.5 * (work.q + q) * trace_d * dt;
                     cap = material.flow_stress(&history[..material.variables().len()]);
                     let l_end = f_dot * f_inv;
                     rotation_and_rate = Some((rotation, 0.5 * (l_end + l_end.transpose()), j_mid));
@@ -657,8 +675,9 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                 let mut subcell_sum = Mat3::zeros();
                 for (slot, k) in range.enumerate() {
                     let (fk, fk_dot) = ni.subcells.gradients(k, x, v);
-                    let Some(fk_inv) = fk.try_inverse() else {
-                        work.def_grad = Mat3::zeros();
+                    let det_k = fk.determinant();
+                    let (true, Some(fk_inv)) = (is_positive(det_k), fk.try_inverse()) else {
+                        work.inverted = Some(("octant", det_k));
                         return;
                     };
                     let vk = ni.subcell_volume[k];
@@ -696,11 +715,18 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
     if let Some(node) = state
         .points
         .par_iter()
-        .position_first(|w| !is_positive(w.def_grad.determinant()))
+        .position_first(|w| w.inverted.is_some())
     {
-        let det = state.points[node].def_grad.determinant();
+        let (part, det) = state.points[node]
+            .inverted
+            .expect("found by position_first");
         return Err(if det.is_finite() {
-            Failure::InvertedPoint { node, time, det }
+            Failure::InvertedPoint {
+                node,
+                time,
+                part,
+                det,
+            }
         } else {
             Failure::NonFinite {
                 node,
@@ -771,7 +797,11 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, usize), Fa
                 .iter()
                 .map(|&i| state.points[i].trace_d)
                 .fold(0.0, f64::min);
-            let q = c_l * c + c_q * length * (-trace_d).max(0.0);
+            let q = if trace_d < 0.0 {
+                c_l * c - c_q * length * trace_d
+            } else {
+                0.0
+            };
             (length / (q + (q * q + c * c).sqrt()), e, volume)
         })
         .reduce(

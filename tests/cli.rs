@@ -136,3 +136,70 @@ fn list_and_check_built_ins() {
         assert!(out.contains("valid"), "{out}");
     }
 }
+
+#[test]
+fn non_finite_numbers_are_named() {
+    let (code, _, err) = kcview(&[
+        "check",
+        "elastic-bar",
+        "--set",
+        "condition.1.normal=[0.0, 0.0, nan]",
+    ]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains("condition[1].normal[2]: must be a finite number, got NaN"),
+        "{err}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let file = edited(&dir, "inf.toml", |t| {
+        t.replace(
+            "velocity = [0.0, 0.0, -10.0]",
+            "velocity = [0.0, 0.0, -inf]",
+        )
+    });
+    let (code, _, err) = kcview(&["check", &file]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains("condition[0].velocity[2]: must be a finite number, got -inf"),
+        "{err}"
+    );
+}
+
+#[test]
+fn sizes_and_cadences_beyond_reason_are_refused() {
+    let (code, _, err) = kcview(&[
+        "check",
+        "elastic-bar",
+        "--set",
+        "mesh.divisions=[100000, 100000, 100000]",
+    ]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains("mesh.divisions") && err.contains("fit in memory"),
+        "{err}"
+    );
+    let (code, _, err) = kcview(&["check", "taylor-bar", "--set", "output.interval=1e-30"]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains("output.interval") && err.contains("frames"),
+        "{err}"
+    );
+    let (code, _, err) = kcview(&["check", "taylor-bar", "--set", "solver.stabilization=2.0"]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains("solver.stabilization: must be in [0, 1]"),
+        "{err}"
+    );
+}
+
+#[test]
+fn an_override_can_supply_a_missing_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = edited(&dir, "no-end.toml", |t| t.replace("end_time = 60e-6", ""));
+    let (code, _, err) = kcview(&["check", &file]);
+    assert_clean_failure(code, &err);
+    assert!(err.contains("missing field `end_time`"), "{err}");
+    let (code, out, err) = kcview(&["check", &file, "--set", "end_time=1e-6"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("valid"), "{out}");
+}

@@ -164,14 +164,14 @@ fn rigid_rotation_creates_no_stress() {
     );
 }
 
-/// Determinism: the Taylor bar (coarse, 10 µs) gives bit-identical positions, velocities,
-/// stresses and histories on 1 and 2 threads.
+/// Determinism: the Taylor bar (4,896 points, so the fixed-chunk sums split, 10 µs) gives
+/// bit-identical positions, velocities, stresses, histories and energies on 1, 2 and 3 threads.
 #[test]
-fn one_and_two_threads_are_bit_identical() {
+fn one_two_and_three_threads_are_bit_identical() {
     let overrides = [
         "end_time=10e-6",
-        "mesh.radial_divisions=4",
-        "mesh.axial_divisions=30",
+        "mesh.radial_divisions=10",
+        "mesh.axial_divisions=50",
     ]
     .map(String::from);
     let loaded = scenario::load("taylor-bar", &overrides).unwrap();
@@ -182,33 +182,111 @@ fn one_and_two_threads_are_bit_identical() {
             .unwrap();
         pool.install(|| {
             let (model, mut state) = loaded.build().unwrap();
-            assert_eq!(
-                run_to_end(&loaded, &model, &mut state, |_| {}).0,
-                Outcome::Completed
-            );
-            state
+            assert!(model.points() > 4096);
+            let (outcome, _) = run_to_end(&loaded, &model, &mut state, |_| {});
+            assert_eq!(outcome, Outcome::Completed);
+            let e = state.energies(&model);
+            let energies =
+                [e.kinetic, e.internal, e.stabilization, e.viscous, e.contact].map(f64::to_bits);
+            (state, energies)
         })
     };
-    let (a, b) = (run(1), run(2));
-    assert!(a.step > 100);
     let bits = |v: &[Vec3]| {
         v.iter()
             .flat_map(|x| x.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
             .collect::<Vec<_>>()
     };
-    assert_eq!(bits(&a.x), bits(&b.x));
-    assert_eq!(bits(&a.v), bits(&b.v));
     let sbits = |v: &[Mat3]| {
         v.iter()
             .flat_map(|m| m.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
             .collect::<Vec<_>>()
     };
-    assert_eq!(sbits(&a.stress), sbits(&b.stress));
-    assert_eq!(
-        a.history.iter().map(|h| h.to_bits()).collect::<Vec<_>>(),
-        b.history.iter().map(|h| h.to_bits()).collect::<Vec<_>>()
+    let (a, ea) = run(1);
+    assert!(a.step > 100);
+    for threads in [2, 3] {
+        let (b, eb) = run(threads);
+        assert_eq!(
+            (a.step, a.time.to_bits()),
+            (b.step, b.time.to_bits()),
+            "{threads} threads"
+        );
+        assert_eq!(bits(&a.x), bits(&b.x), "{threads} threads: positions");
+        assert_eq!(bits(&a.v), bits(&b.v), "{threads} threads: velocities");
+        assert_eq!(
+            sbits(&a.stress),
+            sbits(&b.stress),
+            "{threads} threads: stresses"
+        );
+        assert_eq!(
+            sbits(&a.subcell_stress),
+            sbits(&b.subcell_stress),
+            "{threads} threads: sub-cell stresses"
+        );
+        assert_eq!(
+            a.history.iter().map(|h| h.to_bits()).collect::<Vec<_>>(),
+            b.history.iter().map(|h| h.to_bits()).collect::<Vec<_>>(),
+            "{threads} threads: histories"
+        );
+        assert_eq!(ea, eb, "{threads} threads: energies");
+    }
+}
+
+/// Free elastic vibration (DESIGN §2.7): a free block set vibrating in its lowest axial mode
+/// with 1 % random velocity noise on top keeps its total energy (kinetic + internal +
+/// stabilization + viscous) to 0.5 % over 20 periods, and the noise does not grow: the
+/// kinetic energy never exceeds the initial total energy by more than that 0.5 %.
+#[test]
+fn free_vibration_keeps_energy_and_noise_does_not_grow() {
+    // Lowest axial mode of a free bar: u ∝ cos(π z / L), period 2L/c0, resolved by about 100
+    // steps (leapfrog's energy oscillates by ~(ω Δt)²/8, here 0.05 %).
+    let (length, c0) = (0.2, f64::sqrt(200e9 / 7850.0));
+    let period = 2.0 * length / c0;
+    let text = format!(
+        r#"
+end_time = {end_time}
+[mesh]
+type = "block"
+size = [0.02, 0.02, 0.2]
+divisions = [2, 2, 40]
+material = "steel"
+[[material]]
+name = "steel"
+model = "elastic"
+density = 7850.0
+youngs_modulus = 200e9
+poisson_ratio = 0.3
+"#,
+        end_time = 20.0 * period
     );
-    assert_eq!((a.step, a.time.to_bits()), (b.step, b.time.to_bits()));
+    let loaded = scenario::parse(&text, "free vibration", "vibration", &[]).unwrap();
+    let (model, _) = loaded.build().unwrap();
+    let mut noise = common::Noise::new(17);
+    let velocity: Vec<Vec3> = model
+        .mesh
+        .nodes
+        .iter()
+        .map(|x| {
+            let mode = Vec3::new(0.0, 0.0, (std::f64::consts::PI * x.z / length).cos());
+            mode + 0.01 * Vec3::new(noise.next(), noise.next(), noise.next())
+        })
+        .collect();
+    let mut state = State::new(&model, velocity).unwrap();
+    let initial = state.energies(&model).total();
+    let mut max_kinetic: f64 = 0.0;
+    let (outcome, error) = run_to_end(&loaded, &model, &mut state, |s| {
+        max_kinetic = max_kinetic.max(s.energies(&model).kinetic);
+    });
+    assert_eq!(outcome, Outcome::Completed);
+    println!(
+        "free vibration: {} steps, energy error {error:.2e}, max kinetic / initial total {:.4}",
+        state.step,
+        max_kinetic / initial
+    );
+    assert!(error < 0.005, "energy balance error {error:e}");
+    assert!(
+        max_kinetic < 1.005 * initial,
+        "kinetic {max_kinetic} J vs initial total {initial} J"
+    );
 }
 
 /// Johnson–Cook copper (Johnson & Cook 1983, DESIGN §3.1) in the Taylor bar: the run keeps
