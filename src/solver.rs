@@ -515,14 +515,13 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
     let dt = state.dt;
     let dt_avg = 0.5 * (state.dt_prev + dt);
     let v_old = std::mem::take(&mut state.v);
-    let mut v: Vec<Vec3> = v_old
+    state.v = v_old
         .par_iter()
         .zip(state.force.par_iter())
         .zip(model.mass.par_iter())
         .map(|((v, f), m)| v + f * (dt_avg / m))
         .collect();
     let mut external_work = 0.0;
-    state.v = std::mem::take(&mut v);
     let t_half = state.time + 0.5 * dt;
     apply_kinematic(model, state, t_half, Some((&v_old, &mut external_work)));
     let mut contact_work = 0.0;

@@ -7,20 +7,10 @@ use kcview::run::Outcome;
 use kcview::scenario;
 use kcview::Vec3;
 
-const BLOCK: &str = r#"
-end_time = 20e-6
-[mesh]
-type = "block"
-size = [0.01, 0.01, 0.01]
-divisions = [3, 3, 3]
-material = "steel"
-[[material]]
-name = "steel"
-model = "elastic"
-density = 7850.0
-youngs_modulus = 200e9
-poisson_ratio = 0.3
-"#;
+/// A 10 mm elastic steel cube of 3 × 3 × 3 elements, run for 20 µs.
+fn block() -> String {
+    common::steel_block(20e-6, [0.01; 3], [3, 3, 3])
+}
 
 fn run(text: &str) -> (kcview::solver::Model, kcview::solver::State, f64) {
     let loaded = scenario::parse(text, "test scenario", "test", &[]).unwrap();
@@ -37,7 +27,8 @@ fn run(text: &str) -> (kcview::solver::Model, kcview::solver::State, f64) {
 fn pressure_on_a_free_block() {
     let p = 1e6;
     let text = format!(
-        "{BLOCK}\n[[condition]]\ntype = \"pressure\"\nfaces = {{ plane = \"x\", at = 0.01 }}\npressure = {p}\n"
+        "{}\n[[condition]]\ntype = \"pressure\"\nfaces = {{ plane = \"x\", at = 0.01 }}\npressure = {p}\n",
+        block()
     );
     let (model, state, max_error) = run(&text);
     // The leapfrog velocities live at t − ½Δt, where the impulse is p A (t − ½Δt).
@@ -62,7 +53,8 @@ fn pressure_on_a_free_block() {
 #[test]
 fn prescribed_velocity_with_load_curve_and_fixed_nodes() {
     let text = format!(
-        "{BLOCK}\n[[condition]]\ntype = \"fixed\"\nnodes = {{ plane = \"z\", at = 0.0 }}\n\n[[condition]]\ntype = \"velocity\"\nnodes = {{ plane = \"z\", at = 0.01 }}\nvelocity = {{ z = 1.0 }}\ncurve = [[0.0, 0.0], [5e-6, 1.0]]\n"
+        "{}\n[[condition]]\ntype = \"fixed\"\nnodes = {{ plane = \"z\", at = 0.0 }}\n\n[[condition]]\ntype = \"velocity\"\nnodes = {{ plane = \"z\", at = 0.01 }}\nvelocity = {{ z = 1.0 }}\ncurve = [[0.0, 0.0], [5e-6, 1.0]]\n",
+        block()
     );
     let (model, state, max_error) = run(&text);
     let t = state.time;

@@ -239,25 +239,10 @@ fn one_two_and_three_threads_are_bit_identical() {
 fn free_vibration_keeps_energy_and_noise_does_not_grow() {
     // Lowest axial mode of a free bar: u ∝ cos(π z / L), period 2L/c0, resolved by about 100
     // steps (leapfrog's energy oscillates by ~(ω Δt)²/8, here 0.05 %).
-    let (length, c0) = (0.2, f64::sqrt(200e9 / 7850.0));
+    let e = common::ELASTIC;
+    let (length, c0) = (0.2, f64::sqrt(e.youngs_modulus / e.density));
     let period = 2.0 * length / c0;
-    let text = format!(
-        r#"
-end_time = {end_time}
-[mesh]
-type = "block"
-size = [0.02, 0.02, 0.2]
-divisions = [2, 2, 40]
-material = "steel"
-[[material]]
-name = "steel"
-model = "elastic"
-density = 7850.0
-youngs_modulus = 200e9
-poisson_ratio = 0.3
-"#,
-        end_time = 20.0 * period
-    );
+    let text = common::steel_block(20.0 * period, [0.02, 0.02, length], [2, 2, 40]);
     let loaded = scenario::parse(&text, "free vibration", "vibration", &[]).unwrap();
     let (model, _) = loaded.build().unwrap();
     let mut noise = common::Noise::new(17);

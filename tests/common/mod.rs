@@ -18,6 +18,28 @@ pub const ELASTIC: Elastic = Elastic {
     poisson_ratio: 0.3,
 };
 
+/// A scenario for an elastic steel block (the constants of [`ELASTIC`]) of the given size and
+/// divisions, with no conditions.
+pub fn steel_block(end_time: f64, size: [f64; 3], divisions: [usize; 3]) -> String {
+    format!(
+        r#"
+end_time = {end_time:e}
+[mesh]
+type = "block"
+size = {size:?}
+divisions = {divisions:?}
+material = "steel"
+[[material]]
+name = "steel"
+model = "elastic"
+density = {:e}
+youngs_modulus = {:e}
+poisson_ratio = {:?}
+"#,
+        ELASTIC.density, ELASTIC.youngs_modulus, ELASTIC.poisson_ratio
+    )
+}
+
 /// A deterministic pseudo-random sequence in [-1, 1) (SplitMix64).
 pub struct Noise(u64);
 
