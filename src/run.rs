@@ -153,7 +153,8 @@ pub struct RunSummary {
     pub max_balance_error: f64,
     /// Bounding box of the deformed body at the end (m).
     pub extent: (Vec3, Vec3),
-    /// Largest value of each history variable the materials have, and the point holding it.
+    /// Largest value at the end of each history variable the materials have, and the point
+    /// holding it.
     pub peaks: Vec<(String, f64, usize)>,
     /// Frames written.
     pub frames: usize,
@@ -519,7 +520,7 @@ pub fn summary_text(s: &RunSummary) -> String {
         hi.z * 1e3
     );
     for (name, value, point) in &s.peaks {
-        out += &format!("  peak {name}: {value:.4} at point {point}\n");
+        out += &format!("  largest {name} at the end: {value:.4} (point {point})\n");
     }
     out += &format!(
         "  recording: {} ({} frames, {:.1} MiB)\n  view it:   rerun {}\n",
