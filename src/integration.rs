@@ -161,15 +161,6 @@ impl Stencils {
         }
         f
     }
-
-    /// The largest number of entries in a row.
-    pub fn max_row_len(&self) -> usize {
-        self.offsets
-            .windows(2)
-            .map(|w| w[1] - w[0])
-            .max()
-            .unwrap_or(0)
-    }
 }
 
 /// The nodal integration of a mesh: point volumes, point stencils and sub-cell stencils.

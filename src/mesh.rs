@@ -185,14 +185,19 @@ impl Mesh {
 
     /// Axis-aligned bounding box of the reference configuration.
     pub fn bounds(&self) -> (Vec3, Vec3) {
-        let mut lo = Vec3::repeat(f64::INFINITY);
-        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-        for x in &self.nodes {
-            lo = lo.inf(x);
-            hi = hi.sup(x);
-        }
-        (lo, hi)
+        bounding_box(&self.nodes)
     }
+}
+
+/// The axis-aligned bounding box (lower, upper corner) of a set of points.
+pub fn bounding_box(points: &[Vec3]) -> (Vec3, Vec3) {
+    let mut lo = Vec3::repeat(f64::INFINITY);
+    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+    for x in points {
+        lo = lo.inf(x);
+        hi = hi.sup(x);
+    }
+    (lo, hi)
 }
 
 /// The quarter disc x ≥ 0, y ≥ 0 as quads: a square core `[0, a]²` of `n × n` cells and two

@@ -220,24 +220,24 @@ pub fn run_scenario(
         })?;
     let (model, state) = pool.install(|| loaded.build())?;
     let setup = setup(loaded, &model, state.dt, options);
-    let sink = if options.live {
-        Sink::FileAndLive(options.output.clone())
-    } else {
-        Sink::File(options.output.clone())
-    };
     let (tx, rx) = crossbeam::channel::bounded::<Message>(FRAME_QUEUE);
-    let recorder = match record::spawn(sink, setup.clone(), rx.clone()) {
-        Err(record::RecordError::NoViewer { .. }) => {
-            eprintln!(
-                "warning: --live: no Rerun viewer is listening on this machine (start one with `rerun`); writing the file only"
-            );
-            record::spawn(Sink::File(options.output.clone()), setup, rx)?
+    let file = Sink::File(options.output.clone());
+    let recorder = if options.live {
+        let live = Sink::FileAndLive(options.output.clone());
+        match record::spawn(live, setup.clone(), rx.clone()) {
+            Err(record::RecordError::NoViewer { .. }) => {
+                eprintln!(
+                    "warning: --live: no Rerun viewer is listening on this machine (start one with `rerun`); writing the file only"
+                );
+                record::spawn(file, setup, rx)?
+            }
+            other => other?,
         }
-        other => other?,
+    } else {
+        record::spawn(file, setup, rx)?
     };
     let schedule = Schedule::of(loaded);
     let progress = Arc::new(Progress::default());
-    let points = model.points();
     let worker = {
         let progress = progress.clone();
         let stop = stop.clone();
@@ -313,26 +313,16 @@ pub fn run_scenario(
         outcome,
         steps,
         time,
-        points,
+        points: model.points(),
         wall_seconds,
         energies,
         max_balance_error,
-        extent: bounds(&state.x),
+        extent: crate::mesh::bounding_box(&state.x),
         peaks: peaks(&model, &state),
         frames: stats.frames,
         bytes: stats.bytes,
         path: stats.path,
     })
-}
-
-fn bounds(x: &[Vec3]) -> (Vec3, Vec3) {
-    let mut lo = Vec3::repeat(f64::INFINITY);
-    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-    for p in x {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
-    (lo, hi)
 }
 
 fn peaks(model: &Model, state: &State) -> Vec<(String, f64, usize)> {

@@ -115,8 +115,6 @@ pub struct Model {
     pub element_wave_modulus: Vec<f64>,
     /// Reference characteristic length of every point: mean of its elements' V/A_max (m).
     pub point_length: Vec<f64>,
-    /// Which velocity components of each node a kinematic condition prescribes.
-    pub constrained: Vec<[bool; 3]>,
     /// Boundary faces of the FE mesh (for the recording).
     pub surface: Vec<Face>,
     /// Initial temperature (K).
@@ -394,14 +392,6 @@ impl Model {
             .map(|adj| adj.iter().map(|&(e, _)| element_length[e]).sum::<f64>() / adj.len() as f64)
             .collect();
         let surface = mesh.boundary_faces();
-        let mut constrained = vec![[false; 3]; mesh.nodes.len()];
-        for cond in &conditions.kinematic {
-            for &i in &cond.nodes {
-                for c in 0..3 {
-                    constrained[i][c] |= cond.components[c];
-                }
-            }
-        }
         Ok(Model {
             mesh,
             integration,
@@ -414,7 +404,6 @@ impl Model {
             element_volume,
             element_wave_modulus,
             point_length,
-            constrained,
             surface,
             initial_temperature,
         })
