@@ -17,6 +17,7 @@ pub mod material;
 pub mod mesh;
 pub mod output;
 pub mod record;
+pub mod rk;
 pub mod run;
 pub mod scenario;
 pub mod solver;
