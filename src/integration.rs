@@ -59,6 +59,9 @@ use crate::fe;
 use crate::mesh::Mesh;
 use crate::Vec3;
 
+/// Stencil rows before packing: for each row, its `(node, weight)` pairs.
+pub type StencilRows = Vec<Vec<(usize, Vec3)>>;
+
 /// Gradient weights of a set of rows (integration points or sub-cells) in CSR form, with the
 /// transposed index so forces are gathered per node in a fixed order.
 #[derive(Clone, Debug, Default)]

@@ -19,6 +19,7 @@
 
 use nalgebra::{Matrix4, Vector4};
 
+use crate::integration::StencilRows;
 use crate::Vec3;
 
 /// The cubic B-spline kernel and its derivative with respect to z.
@@ -200,6 +201,112 @@ impl CellGrid {
     }
 }
 
+/// One quadrature point on the boundary of an octant: its position and its area-weighted
+/// outward normal n dA.
+#[derive(Clone, Copy, Debug)]
+pub struct FacePoint {
+    /// Position X.
+    pub position: Vec3,
+    /// n dA (m²).
+    pub normal_area: Vec3,
+}
+
+/// The 6 × 4 Gauss points on the faces of octant `corner` of the hexahedron with nodes `x`.
+///
+/// In natural coordinates the octant is the box between 0 and the corner's ±1 in each
+/// direction. On each face the 2 × 2 Gauss points carry n dA = cof(J) N dA_ξ (Nanson), N the
+/// outward natural normal; the point set is symmetric, so a face shared by two octants or two
+/// elements gets the same points from both sides and its contributions cancel exactly. Faces
+/// come in the order (axis 0: ξ = 0, ξ = ±1), (axis 1: …), (axis 2: …), four points each.
+pub fn octant_face_points(x: &[Vec3; 8], corner: usize) -> [FacePoint; 24] {
+    let c = crate::mesh::HEX_CORNERS[corner];
+    let g = 0.5 / 3f64.sqrt();
+    let mut out = [FacePoint {
+        position: Vec3::zeros(),
+        normal_area: Vec3::zeros(),
+    }; 24];
+    let mut slot = 0;
+    for axis in 0..3 {
+        for at in [0.0, c[axis]] {
+            // The outward natural normal: towards the corner on its face, away on ξ = 0.
+            let sign = if at == 0.0 { -c[axis] } else { c[axis] };
+            let (p, q) = ((axis + 1) % 3, (axis + 2) % 3);
+            for (s, t) in [(-g, -g), (g, -g), (g, g), (-g, g)] {
+                let mut xi = [0.0; 3];
+                xi[axis] = at;
+                xi[p] = 0.5 * c[p] + s;
+                xi[q] = 0.5 * c[q] + t;
+                let n = crate::fe::shape(xi);
+                let dn = crate::fe::shape_gradients(xi);
+                let position = (0..8).map(|b| x[b] * n[b]).sum();
+                let cof = crate::fe::cofactor(&crate::fe::jacobian(x, &dn));
+                let mut normal = Vec3::zeros();
+                normal[axis] = sign;
+                // The face is a unit square in ξ-space: four points of weight ¼.
+                out[slot] = FacePoint {
+                    position,
+                    normal_area: cof * normal * 0.25,
+                };
+                slot += 1;
+            }
+        }
+    }
+    out
+}
+
+/// RK gradient stencils smoothed over the same nodal domains and octant sub-cells as FE
+/// points (SCNI-like strain smoothing, Chen et al., IJNME 50 (2001) 435–466):
+///
+/// g^k_J = (1/Vₖ) ∮_∂Ωₖ φ_J n dA,   g_IJ = (1/V_I) Σ_{k∈I} Vₖ g^k_J,
+///
+/// with the octant boundary integrals of [`octant_face_points`]. Because φ reproduces linear
+/// fields and the faces integrate X ⊗ n exactly, the stencils reproduce linear fields; because
+/// interior faces cancel, Σ_I V_I g_IJ = ∮_∂Ω φ_J n dA (the integration constraint that makes
+/// the Galerkin patch test pass). `support[J]` is node J's kernel support a_J. Rows come in the
+/// order of [`crate::integration::NodalIntegration`]: points by index; sub-cells grouped by
+/// owner, each owner's adjacent (element, corner) pairs in order.
+pub fn smoothed_stencils(
+    mesh: &crate::mesh::Mesh,
+    integration: &crate::integration::NodalIntegration,
+    support: &[f64],
+) -> Result<(StencilRows, StencilRows), IllConditioned> {
+    let reach = support.iter().copied().fold(0.0, f64::max);
+    let grid = CellGrid::new(&mesh.nodes, reach);
+    let mut near = Vec::new();
+    let mut candidates = Vec::new();
+    let (mut phi, mut grad) = (Vec::new(), Vec::new());
+    let mut point_rows = Vec::with_capacity(mesh.nodes.len());
+    let mut subcell_rows = Vec::with_capacity(integration.subcell_volume.len());
+    for (i, adjacent) in mesh.node_elements().iter().enumerate() {
+        let mut point: std::collections::BTreeMap<usize, Vec3> = Default::default();
+        for (slot, &(e, a)) in adjacent.iter().enumerate() {
+            let k = integration.subcell_offsets[i] + slot;
+            let hex = mesh.hexes[e].map(|n| mesh.nodes[n]);
+            let mut cell: std::collections::BTreeMap<usize, Vec3> = Default::default();
+            for fp in octant_face_points(&hex, a) {
+                grid.within(&mesh.nodes, fp.position, reach, &mut near);
+                near.retain(|&j| (mesh.nodes[j] - fp.position).norm() < support[j]);
+                candidates.clear();
+                candidates.extend(near.iter().map(|&j| (mesh.nodes[j], support[j])));
+                shape_functions(fp.position, support[i], &candidates, &mut phi, &mut grad)?;
+                for (&j, &f) in near.iter().zip(&phi) {
+                    if f != 0.0 {
+                        *cell.entry(j).or_insert_with(Vec3::zeros) += fp.normal_area * f;
+                    }
+                }
+            }
+            let vk = integration.subcell_volume[k];
+            for (&j, g) in &cell {
+                *point.entry(j).or_insert_with(Vec3::zeros) += *g;
+            }
+            subcell_rows.push(cell.into_iter().map(|(j, g)| (j, g / vk)).collect());
+        }
+        let vi = integration.volume[i];
+        point_rows.push(point.into_iter().map(|(j, g)| (j, g / vi)).collect());
+    }
+    Ok((point_rows, subcell_rows))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -337,6 +444,111 @@ mod tests {
         let err =
             shape_functions(Vec3::new(0.6, 0.0, 0.0), 1.0, &line, &mut phi, &mut grad).unwrap_err();
         assert_eq!(err.neighbours, 5);
+    }
+
+    /// Smoothed RK stencils on a distorted 5³-node block (supports 2h): every point and
+    /// sub-cell stencil reproduces a linear field's gradient to 1e-10, the octant faces enclose
+    /// the octant volumes (∮ X·n dA / 3 = Vₖ to 1e-12), and the integration constraint
+    /// Σ_I V_I g_IJ = ∮_∂Ω φ_J n dA holds to 1e-10: interior faces cancel.
+    #[test]
+    fn smoothed_stencils_reproduce_linear_fields_and_meet_the_integration_constraint() {
+        let h = 0.01;
+        let mut mesh = crate::mesh::Mesh::block(Vec3::zeros(), Vec3::repeat(4.0 * h), [4, 4, 4]);
+        let nodes = lattice(5, h, 0.15);
+        for (x, p) in mesh.nodes.iter_mut().zip(&nodes) {
+            *x = *p;
+        }
+        let ni = crate::integration::NodalIntegration::fe(&mesh).unwrap();
+        let support = vec![2.0 * h; mesh.nodes.len()];
+        let (points, subcells) = smoothed_stencils(&mesh, &ni, &support).unwrap();
+        let a = Mat3::new(0.3, -0.1, 0.2, 0.05, -0.4, 0.1, 0.2, 0.3, 0.25);
+        let reproduce = |row: &[(usize, Vec3)]| {
+            let mut m = Mat3::zeros();
+            for &(j, g) in row {
+                m += (a * mesh.nodes[j]) * g.transpose();
+            }
+            (m - a).norm() / a.norm()
+        };
+        for (i, row) in points.iter().enumerate() {
+            assert!(reproduce(row) < 1e-10, "point {i}: {:e}", reproduce(row));
+        }
+        for (k, row) in subcells.iter().enumerate() {
+            assert!(reproduce(row) < 1e-10, "sub-cell {k}: {:e}", reproduce(row));
+        }
+        for (i, adjacent) in mesh.node_elements().iter().enumerate() {
+            for (slot, &(e, c)) in adjacent.iter().enumerate() {
+                let hex = mesh.hexes[e].map(|n| mesh.nodes[n]);
+                let enclosed: f64 = octant_face_points(&hex, c)
+                    .iter()
+                    .map(|fp| fp.position.dot(&fp.normal_area) / 3.0)
+                    .sum();
+                let vk = ni.subcell_volume[ni.subcell_offsets[i] + slot];
+                assert!(
+                    (enclosed - vk).abs() < 1e-12 * vk,
+                    "octant ({e}, {c}): {enclosed} vs {vk}"
+                );
+            }
+        }
+        // The boundary integral of φ_J n with the same face points, over the octant faces that
+        // lie on the body's boundary.
+        let n = mesh.nodes.len();
+        let mut interior = vec![Vec3::zeros(); n];
+        for (i, row) in points.iter().enumerate() {
+            for &(j, g) in row {
+                interior[j] += g * ni.volume[i];
+            }
+        }
+        let boundary_faces: std::collections::HashSet<[usize; 4]> = mesh
+            .boundary_faces()
+            .into_iter()
+            .map(|mut f| {
+                f.sort_unstable();
+                f
+            })
+            .collect();
+        let grid = CellGrid::new(&mesh.nodes, 2.0 * h);
+        let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+        let mut boundary = vec![Vec3::zeros(); n];
+        for hex in &mesh.hexes {
+            let x = hex.map(|i| mesh.nodes[i]);
+            for corner in 0..8 {
+                let c = crate::mesh::HEX_CORNERS[corner];
+                let points = octant_face_points(&x, corner);
+                for axis in 0..3 {
+                    // Only the face at the corner's ±1 can lie on an element face; it is on
+                    // the body's boundary if that element face is.
+                    let face = crate::mesh::HEX_FACES
+                        .iter()
+                        .find(|f| {
+                            f.iter()
+                                .all(|&b| crate::mesh::HEX_CORNERS[b][axis] == c[axis])
+                        })
+                        .unwrap();
+                    let mut key = face.map(|b| hex[b]);
+                    key.sort_unstable();
+                    if !boundary_faces.contains(&key) {
+                        continue;
+                    }
+                    for fp in &points[(2 * axis + 1) * 4..(2 * axis + 2) * 4] {
+                        grid.within(&mesh.nodes, fp.position, 2.0 * h, &mut near);
+                        let candidates: Vec<(Vec3, f64)> =
+                            near.iter().map(|&j| (mesh.nodes[j], 2.0 * h)).collect();
+                        shape_functions(fp.position, 2.0 * h, &candidates, &mut phi, &mut grad)
+                            .unwrap();
+                        for (&j, &f) in near.iter().zip(&phi) {
+                            boundary[j] += fp.normal_area * f;
+                        }
+                    }
+                }
+            }
+        }
+        let scale = boundary.iter().map(|b| b.norm()).fold(0.0, f64::max);
+        for j in 0..n {
+            assert!(
+                (interior[j] - boundary[j]).norm() < 1e-10 * scale,
+                "node {j}"
+            );
+        }
     }
 
     /// The grid finds exactly the points a brute-force search finds, in increasing order.
