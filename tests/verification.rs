@@ -7,6 +7,7 @@
 mod common;
 
 use common::run_to_end;
+use kcview::material::{Hardening, Material, Plastic};
 use kcview::run::Outcome;
 use kcview::scenario;
 use kcview::solver::{self, State};
@@ -20,7 +21,13 @@ use kcview::{Mat3, Vec3};
 fn elastic_bar_on_rigid_wall() {
     let loaded = scenario::load("elastic-bar", &[]).unwrap();
     let (model, mut state) = loaded.build().unwrap();
-    let (rho, e, v0, length) = (7850.0, 200e9, 10.0, 0.1);
+    // The analytic values follow from the scenario's own parameters.
+    let elastic = *model.materials[0].elastic();
+    let (rho, e) = (elastic.density, elastic.youngs_modulus);
+    let (lo, hi) = model.mesh.bounds();
+    let length = hi.z - lo.z;
+    let v0 = -state.v[0].z;
+    assert_eq!(elastic.poisson_ratio, 0.0, "the analytic values need ν = 0");
     let c0 = f64::sqrt(e / rho);
     let plateau = rho * c0 * v0;
     let middle = (0..model.points())
@@ -325,13 +332,33 @@ specific_heat = 383.0
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .unwrap();
     let strain = state.variable(&model, hottest, "plastic_strain").unwrap();
-    let (chi, rho, cv) = (0.9, 8960.0, 383.0);
-    let homologous = (temperature - 293.0) / (1356.0 - 293.0);
-    let sigma_min = 90e6 * (1.0 - homologous.powf(1.09));
+    let Material::Plastic(Plastic {
+        elastic,
+        hardening:
+            Hardening::JohnsonCook {
+                a,
+                b,
+                n,
+                c,
+                m,
+                melt_temperature,
+                room_temperature,
+                reference_strain_rate,
+                specific_heat,
+                taylor_quinney,
+            },
+    }) = model.materials[0]
+    else {
+        panic!("the scenario's material is Johnson–Cook");
+    };
+    let (chi, rho, cv) = (taylor_quinney, elastic.density, specific_heat);
+    let homologous = (temperature - room_temperature) / (melt_temperature - room_temperature);
+    let sigma_min = a * (1.0 - homologous.powf(m));
     // Along the hottest point's path ε̄ᵖ and T only grow, so the final values bound the strain
     // and thermal factors; the rate factor is bounded by the largest rate of the run.
-    let sigma_max = (90e6 + 292e6 * strain.powf(0.31)) * (1.0 + 0.025 * max_rate.max(1.0).ln());
-    let rise = temperature - 293.0;
+    let sigma_max =
+        (a + b * strain.powf(n)) * (1.0 + c * (max_rate / reference_strain_rate).max(1.0).ln());
+    let rise = temperature - loaded.scenario.initial_temperature;
     let (low, high) = (
         chi * sigma_min * strain / (rho * cv),
         chi * sigma_max * strain / (rho * cv),
