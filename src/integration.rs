@@ -254,6 +254,24 @@ impl NodalIntegration {
     }
 }
 
+impl NodalIntegration {
+    /// The same points, volumes and sub-cells with RK stencils in place of the FE ones
+    /// ([`crate::rk::smoothed_stencils`]); `support[J]` is node J's kernel support.
+    pub fn with_rk_stencils(
+        &self,
+        mesh: &Mesh,
+        support: &[f64],
+    ) -> Result<NodalIntegration, crate::rk::IllConditioned> {
+        let (points, subcells) = crate::rk::smoothed_stencils(mesh, self, support)?;
+        let n = mesh.nodes.len();
+        Ok(NodalIntegration {
+            points: Stencils::from_rows(&points, n),
+            subcells: Stencils::from_rows(&subcells, n),
+            ..self.clone()
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

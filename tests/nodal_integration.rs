@@ -161,3 +161,79 @@ fn no_spurious_low_energy_modes() {
         }
     }
 }
+
+/// The elastic model of `block` with RK stencils of support c·h (h the mean length of a
+/// point's elements).
+fn rk_model(mesh: kcview::mesh::Mesh, c: f64) -> kcview::solver::Model {
+    let mut model = elastic_model(mesh, Controls::default().stabilization);
+    let support: Vec<f64> = model.point_length.iter().map(|l| c * l).collect();
+    model.integration = model
+        .integration
+        .with_rk_stencils(&model.mesh, &support)
+        .unwrap();
+    model
+}
+
+/// RK stencils in the solver: a linear displacement field gives the same deformation gradient
+/// at every point and no stabilization stress (1e-10), for supports 1.5h and 2h, regular and
+/// distorted.
+#[test]
+fn rk_patch_test_constant_strain() {
+    for c in [1.5, 2.0] {
+        for distortion in [0.0, 0.15] {
+            let model = rk_model(block(5, distortion, 7), c);
+            let a = 100.0 * small_gradient();
+            let mut state =
+                kcview::solver::State::new(&model, vec![Vec3::zeros(); model.points()]).unwrap();
+            for i in 0..model.points() {
+                let u = a * model.mesh.nodes[i];
+                state.x[i] += u;
+                state.v[i] = u;
+            }
+            kcview::solver::compute_forces(&model, &mut state, 1.0).unwrap();
+            for i in 0..model.points() {
+                let err = (state.points[i].def_grad - (Mat3::identity() + a)).norm() / a.norm();
+                assert!(
+                    err < 1e-10,
+                    "c {c}, distortion {distortion}: point {i}: {err:e}"
+                );
+            }
+            let sigma = state.stress[0].norm();
+            let tau_max = state
+                .subcell_stress
+                .iter()
+                .map(|t| t.norm())
+                .fold(0.0, f64::max);
+            assert!(
+                tau_max < 1e-10 * sigma,
+                "c {c}, distortion {distortion}: τ {tau_max:e}"
+            );
+        }
+    }
+}
+
+/// A free 4 × 4 × 4-node block with RK stencils has exactly six zero-energy modes
+/// (|λ| < 1e-8 λ_max), the seventh clearly separated (> 1e-3 λ_max), for supports 1.5h and 2h,
+/// regular and distorted.
+#[test]
+fn rk_free_block_has_six_zero_modes() {
+    for c in [1.5, 2.0] {
+        for distortion in [0.0, 0.15] {
+            let model = rk_model(block(4, distortion, 3), c);
+            let (values, _) = modes(&stiffness(&model), &model.mass);
+            let max = values[values.len() - 1];
+            let zero = values.iter().filter(|v| v.abs() < 1e-8 * max).count();
+            assert_eq!(
+                zero,
+                6,
+                "c {c}, distortion {distortion}: {:?}",
+                &values[..8]
+            );
+            assert!(
+                values[6] > 1e-3 * max,
+                "c {c}, distortion {distortion}: 7th {:e}",
+                values[6]
+            );
+        }
+    }
+}
