@@ -10,44 +10,64 @@ use common::*;
 use kcview::solver::Controls;
 use kcview::{Mat3, Vec3};
 
+/// The state after moving the reference configuration by the linear field u = A X in one
+/// step of unit length.
+fn after_linear_field(model: &kcview::solver::Model, a: Mat3) -> kcview::solver::State {
+    let mut state = kcview::solver::State::new(model, vec![Vec3::zeros(); model.points()]).unwrap();
+    for i in 0..model.points() {
+        let u = a * model.mesh.nodes[i];
+        state.x[i] += u;
+        state.v[i] = u;
+    }
+    kcview::solver::compute_forces(model, &mut state, 1.0).unwrap();
+    state
+}
+
+/// The constant-strain patch test on `model`: F = 1 + A at every point, a uniform stress and no
+/// stabilization stress, each to 1e-10 relative.
+fn assert_constant_strain(model: &kcview::solver::Model, label: &str) {
+    let a = 100.0 * small_gradient();
+    let state = after_linear_field(model, a);
+    let expected = Mat3::identity() + a;
+    let sigma0 = state.stress[0];
+    for i in 0..model.points() {
+        let err = (state.points[i].def_grad - expected).norm() / a.norm();
+        assert!(err < 1e-10, "{label}: point {i}: F error {err:e}");
+        let s_err = (state.stress[i] - sigma0).norm() / sigma0.norm();
+        assert!(s_err < 1e-10, "{label}: point {i}: stress error {s_err:e}");
+    }
+    let tau_max = state
+        .subcell_stress
+        .iter()
+        .map(|t| t.norm())
+        .fold(0.0, f64::max);
+    assert!(
+        tau_max < 1e-10 * sigma0.norm(),
+        "{label}: stabilization stress {tau_max:e}"
+    );
+}
+
+/// Exactly six zero eigenvalues (|λ| < 1e-8 λ_max) of the linearized stiffness of `model`, the
+/// seventh above 1e-3 λ_max.
+fn assert_six_zero_modes(model: &kcview::solver::Model, label: &str) {
+    let (values, _) = modes(&stiffness(model), &model.mass);
+    let max = values[values.len() - 1];
+    let zero = values.iter().filter(|v| v.abs() < 1e-8 * max).count();
+    assert_eq!(zero, 6, "{label}: {:?}", &values[..8]);
+    assert!(
+        values[6] > 1e-3 * max,
+        "{label}: 7th {:e}, max {max:e}",
+        values[6]
+    );
+}
+
 /// A linear displacement field gives the same deformation gradient at every point and in
 /// every sub-cell, hence a uniform stress and no stabilization stress (to 1e-10 relative).
 #[test]
 fn patch_test_constant_strain() {
     for distortion in [0.0, 0.15] {
         let model = elastic_model(block(5, distortion, 7), Controls::default().stabilization);
-        let a = 100.0 * small_gradient();
-        let u: Vec<Vec3> = model.mesh.nodes.iter().map(|x| a * x).collect();
-        let mut state =
-            kcview::solver::State::new(&model, vec![Vec3::zeros(); model.points()]).unwrap();
-        for i in 0..model.points() {
-            state.x[i] += u[i];
-            state.v[i] = u[i];
-        }
-        kcview::solver::compute_forces(&model, &mut state, 1.0).unwrap();
-        let expected = Mat3::identity() + a;
-        let sigma0 = state.stress[0];
-        for i in 0..model.points() {
-            let err = (state.points[i].def_grad - expected).norm() / a.norm();
-            assert!(
-                err < 1e-10,
-                "distortion {distortion}: point {i}: F error {err:e}"
-            );
-            let s_err = (state.stress[i] - sigma0).norm() / sigma0.norm();
-            assert!(
-                s_err < 1e-10,
-                "distortion {distortion}: point {i}: stress error {s_err:e}"
-            );
-        }
-        let tau_max = state
-            .subcell_stress
-            .iter()
-            .map(|t| t.norm())
-            .fold(0.0, f64::max);
-        assert!(
-            tau_max < 1e-10 * sigma0.norm(),
-            "stabilization stress {tau_max:e}"
-        );
+        assert_constant_strain(&model, &format!("distortion {distortion}"));
     }
 }
 
@@ -58,15 +78,7 @@ fn patch_test_constant_strain() {
 fn galerkin_patch_test() {
     for distortion in [0.0, 0.15] {
         let model = elastic_model(block(5, distortion, 11), Controls::default().stabilization);
-        let a = small_gradient();
-        let u: Vec<Vec3> = model.mesh.nodes.iter().map(|x| a * x).collect();
-        let mut state =
-            kcview::solver::State::new(&model, vec![Vec3::zeros(); model.points()]).unwrap();
-        for i in 0..model.points() {
-            state.x[i] += u[i];
-            state.v[i] = u[i];
-        }
-        kcview::solver::compute_forces(&model, &mut state, 1.0).unwrap();
+        let state = after_linear_field(&model, small_gradient());
         let f = state.points[0].def_grad;
         let piola = f.determinant() * state.stress[0] * f.try_inverse().unwrap().transpose();
         let mut boundary = vec![Vec3::zeros(); model.points()];
@@ -109,15 +121,7 @@ fn galerkin_patch_test() {
 fn free_block_has_six_zero_modes() {
     for distortion in [0.0, 0.15] {
         let model = elastic_model(block(4, distortion, 3), Controls::default().stabilization);
-        let (values, _) = modes(&stiffness(&model), &model.mass);
-        let max = values[values.len() - 1];
-        let zero = values.iter().filter(|v| v.abs() < 1e-8 * max).count();
-        assert_eq!(zero, 6, "distortion {distortion}: {:?}", &values[..8]);
-        assert!(
-            values[6] > 1e-3 * max,
-            "distortion {distortion}: 7th {:e}, max {max:e}",
-            values[6]
-        );
+        assert_six_zero_modes(&model, &format!("distortion {distortion}"));
     }
 }
 
@@ -175,39 +179,14 @@ fn rk_model(mesh: kcview::mesh::Mesh, c: f64) -> kcview::solver::Model {
 }
 
 /// RK stencils in the solver: a linear displacement field gives the same deformation gradient
-/// at every point and no stabilization stress (1e-10), for supports 1.5h and 2h, regular and
-/// distorted.
+/// at every point, a uniform stress and no stabilization stress (1e-10), for supports 1.5h and
+/// 2h, regular and distorted.
 #[test]
 fn rk_patch_test_constant_strain() {
     for c in [1.5, 2.0] {
         for distortion in [0.0, 0.15] {
             let model = rk_model(block(5, distortion, 7), c);
-            let a = 100.0 * small_gradient();
-            let mut state =
-                kcview::solver::State::new(&model, vec![Vec3::zeros(); model.points()]).unwrap();
-            for i in 0..model.points() {
-                let u = a * model.mesh.nodes[i];
-                state.x[i] += u;
-                state.v[i] = u;
-            }
-            kcview::solver::compute_forces(&model, &mut state, 1.0).unwrap();
-            for i in 0..model.points() {
-                let err = (state.points[i].def_grad - (Mat3::identity() + a)).norm() / a.norm();
-                assert!(
-                    err < 1e-10,
-                    "c {c}, distortion {distortion}: point {i}: {err:e}"
-                );
-            }
-            let sigma = state.stress[0].norm();
-            let tau_max = state
-                .subcell_stress
-                .iter()
-                .map(|t| t.norm())
-                .fold(0.0, f64::max);
-            assert!(
-                tau_max < 1e-10 * sigma,
-                "c {c}, distortion {distortion}: τ {tau_max:e}"
-            );
+            assert_constant_strain(&model, &format!("c {c}, distortion {distortion}"));
         }
     }
 }
@@ -220,20 +199,7 @@ fn rk_free_block_has_six_zero_modes() {
     for c in [1.5, 2.0] {
         for distortion in [0.0, 0.15] {
             let model = rk_model(block(4, distortion, 3), c);
-            let (values, _) = modes(&stiffness(&model), &model.mass);
-            let max = values[values.len() - 1];
-            let zero = values.iter().filter(|v| v.abs() < 1e-8 * max).count();
-            assert_eq!(
-                zero,
-                6,
-                "c {c}, distortion {distortion}: {:?}",
-                &values[..8]
-            );
-            assert!(
-                values[6] > 1e-3 * max,
-                "c {c}, distortion {distortion}: 7th {:e}",
-                values[6]
-            );
+            assert_six_zero_modes(&model, &format!("c {c}, distortion {distortion}"));
         }
     }
 }
