@@ -123,6 +123,17 @@ impl Stencils {
         }
     }
 
+    /// Memory held by the arrays (bytes).
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of_val;
+        size_of_val(&self.offsets[..])
+            + size_of_val(&self.nodes[..])
+            + size_of_val(&self.weights[..])
+            + size_of_val(&self.by_node_offsets[..])
+            + size_of_val(&self.by_node_rows[..])
+            + size_of_val(&self.by_node_entries[..])
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.offsets.len() - 1
@@ -255,12 +266,23 @@ impl NodalIntegration {
 }
 
 impl NodalIntegration {
+    /// Memory held by the arrays (bytes).
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of_val;
+        self.points.bytes()
+            + self.subcells.bytes()
+            + size_of_val(&self.volume[..])
+            + size_of_val(&self.subcell_volume[..])
+            + size_of_val(&self.subcell_offsets[..])
+            + size_of_val(&self.subcell_owner[..])
+    }
+
     /// The same points, volumes and sub-cells with RK stencils in place of the FE ones
     /// ([`crate::rk::smoothed_stencils`]); `support[J]` is node J's kernel support.
     pub fn with_rk_stencils(
         &self,
         mesh: &Mesh,
-        support: &[f64],
+        support: &[crate::rk::Support],
     ) -> Result<NodalIntegration, crate::rk::IllConditioned> {
         let (points, subcells) = crate::rk::smoothed_stencils(mesh, self, support)?;
         let n = mesh.nodes.len();

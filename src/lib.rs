@@ -21,6 +21,7 @@ pub mod rk;
 pub mod run;
 pub mod scenario;
 pub mod solver;
+pub mod transform;
 
 /// A 3-vector of f64.
 pub type Vec3 = nalgebra::Vector3<f64>;

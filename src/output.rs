@@ -12,6 +12,9 @@ use crate::solver::{Model, State};
 /// - `von_mises`: equivalent stress (Pa)
 /// - `speed`: |v| (m/s)
 /// - `volume_ratio`: J = det F
+/// - `support_radius`: the largest semi-axis of the point's RK kernel support (m; 0 for FE
+///   points)
+/// - `rk_neighbours`: the number of nodes whose RK kernel covers the point (0 for FE points)
 pub const FIELDS: &[&str] = &[
     "R",
     "plastic_strain",
@@ -20,6 +23,8 @@ pub const FIELDS: &[&str] = &[
     "von_mises",
     "speed",
     "volume_ratio",
+    "support_radius",
+    "rk_neighbours",
 ];
 
 /// The value of field `name` (one of [`FIELDS`]) at every point, as f32 for the viewer.
@@ -37,6 +42,8 @@ pub fn point_field(model: &Model, state: &State, name: &str) -> Vec<f32> {
                 "von_mises" => material::von_mises(&state.stress[i]),
                 "speed" => state.v[i].norm(),
                 "volume_ratio" => state.points[i].def_grad.determinant(),
+                "support_radius" => model.rk.as_ref().map_or(0.0, |rk| rk.support[i].radius),
+                "rk_neighbours" => model.rk.as_ref().map_or(0.0, |rk| rk.neighbours[i] as f64),
                 _ => f64::NAN,
             };
             v as f32

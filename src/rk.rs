@@ -1,26 +1,64 @@
-//! Reproducing-kernel (RK) shape functions with a linear basis, and a deterministic
-//! neighbour search (groundwork for RK points; not yet used by the solver).
+//! Reproducing-kernel (RK) particles: shape functions with a linear basis, supports,
+//! a deterministic neighbour search, and the smoothed stencils that RK points use in the
+//! nodal integration.
 //!
-//! The seed's formulas (DESIGN §2.3), in the reference configuration:
+//! The seed's formulas (DESIGN §2.3), in the reference configuration (a Lagrangian kernel):
 //!
 //! φ_J(X) = C(X; X − X_J) φ_a(X − X_J),   C = Hᵀ(0) M⁻¹(X) H(X − X_J),
-//! M(X) = Σ_J H(X − X_J) Hᵀ(X − X_J) φ_a(X − X_J),   H(Y) = [1, Y₁/a, Y₂/a, Y₃/a]ᵀ.
+//! M(X) = Σ_J H(X − X_J) Hᵀ(X − X_J) φ_a(X − X_J),   H(Y) = [1, Y₁/s₁, Y₂/s₂, Y₃/s₃]ᵀ.
 //!
-//! The basis is scaled by the support a of the evaluation point so the moment matrix stays
+//! The basis is scaled by the support s of the evaluation point so the moment matrix stays
 //! well conditioned; this is a change of basis that leaves φ unchanged (H(0) = e₁ still).
 //! With b = M⁻¹ H(0), φ_J = bᵀ H_J φ_aJ and
 //!
 //! ∂φ_J/∂X_i = b_{,i}ᵀ H_J φ_aJ + bᵀ H_{J,i} φ_aJ + bᵀ H_J φ_aJ,i,   b_{,i} = −M⁻¹ M_{,i} b.
 //!
-//! Kernel: the cubic B-spline in z = |Y| / a_J (a_J the support of node J),
-//! φ = 2/3 − 4z² + 4z³ for z ≤ ½, 4/3 − 4z + 4z² − 4/3 z³ for ½ < z ≤ 1, 0 beyond.
-//! A moment matrix that is singular or ill-conditioned (too few neighbours) is an error, never
-//! a NaN.
+//! Kernel: the cubic B-spline φ = 2/3 − 4z² + 4z³ for z ≤ ½, 4/3 − 4z + 4z² − 4/3 z³ for
+//! ½ < z ≤ 1, 0 beyond. The kernel is truncated at the body's boundary (it sees only the
+//! body's nodes) and the moment matrix keeps linear reproduction there.
+//!
+//! # Supports: ellipsoidal, per axis
+//!
+//! z = |Y ⊘ a_J|, a_J = c·h_J with h_J the local nodal spacing along each axis
+//! ([`supports`]); for equal spacings this is the seed's z = |Y| / a. The seed's spherical
+//! support does not fit anisotropic meshes: the elastic bar's elements are 5 × 5 × 0.5 mm, and
+//! a sphere either takes in 15 elements along the bar (the spacing across) or leaves the
+//! cross-section without the neighbours a linear basis needs (the spacing along). This is
+//! LS-DYNA's per-direction dilation of EFG supports. The spacing of an edge at an angle counts
+//! its full length along each axis it spans; taking the adjacent elements' bounding boxes
+//! instead made the supports of the O-grid ring 40 % too large and raised the highest
+//! frequency of an RK quarter cylinder to 1.51 of FE's (1.20 with edges).
+//!
+//! # The normalized support c, by measurement
+//!
+//! A free 4 × 4 × 4-node block, RK stencils, mass on nodal values (the test
+//! `rk_no_spurious_low_energy_modes`): the lowest ten non-rigid frequencies against
+//! 2 × 2 × 2-Gauss FE on the same nodes and masses, the largest Rayleigh quotient of those
+//! modes under the FE stiffness over the FE band top ("shape"; below 1.15 is a reference
+//! shape), the highest frequency against FE's, and the mean stencil entries of a point and of
+//! a sub-cell; regular / nodes moved by ±15 % of h:
+//!
+//! | c | ω/ω_FE, lowest ten | shape | ω_max/ω_max,FE | entries per point / sub-cell |
+//! |---|---|---|---|---|
+//! | 1.25 | 0.81–0.98 / 0.90–0.97 | 1.19 / 1.06 | 1.01 / 1.02 | 16 / 16, 14 / 15 |
+//! | **1.5** | **0.91–0.96 / 0.88–0.94** | **1.13 / 1.07** | **1.02 / 1.08** | 16 / 22, 17 / 21 |
+//! | 1.75 | 0.88–0.94 / 0.84–0.91 | 1.04 / 1.04 | 1.12 / 1.19 | 34 / 32, 27 / 28 |
+//! | 2.0 | 0.84–0.92 / 0.81–0.89 | 1.18 / 1.10 | 1.24 / 1.33 | 34 / 36, 32 / 34 |
+//!
+//! c = 1.5 ([`DEFAULT_SUPPORT`]) is the only one that keeps every frequency within 15 % and
+//! every shape below 1.15, regular and distorted; it is also the smallest stencil with a
+//! well-conditioned moment matrix everywhere (at 1.25 the O-grid cylinder's ring has
+//! coplanar neighbourhoods) and keeps the highest frequency, hence the time step, closest to
+//! FE's. Larger supports are softer and cost more.
+//!
+//! A moment matrix that is singular or ill-conditioned (too few neighbours, e.g. a lone
+//! particle) is an error ([`IllConditioned`]) naming the point, its neighbour count and the
+//! condition estimate, never a NaN.
 
 use nalgebra::{Matrix4, Vector4};
 
 use crate::integration::StencilRows;
-use crate::Vec3;
+use crate::{Mat3, Vec3};
 
 /// The cubic B-spline kernel and its derivative with respect to z.
 pub fn cubic_spline(z: f64) -> (f64, f64) {
@@ -35,6 +73,98 @@ pub fn cubic_spline(z: f64) -> (f64, f64) {
     } else {
         (0.0, 0.0)
     }
+}
+
+/// A kernel support: the ellipsoid {Y : Yᵀ A Y < 1}, so z = √(Yᵀ A Y); for the seed's sphere
+/// of radius a, A = 1/a².
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Support {
+    /// The metric A (1/m²).
+    pub metric: Mat3,
+    /// Half-extents of the ellipsoid along the axes, √((A⁻¹)ᵢᵢ) (m).
+    pub reach: Vec3,
+    /// Its largest semi-axis (m).
+    pub radius: f64,
+}
+
+impl Support {
+    /// The ellipsoid {Y : Yᵀ T⁻¹ Y < 1} of the symmetric positive definite tensor T (m²);
+    /// `None` if T is not positive definite.
+    pub fn from_tensor(t: Mat3) -> Option<Support> {
+        let t = 0.5 * (t + t.transpose());
+        let eigen = t.symmetric_eigen();
+        if !eigen.eigenvalues.iter().all(|v| v.is_finite() && *v > 0.0) {
+            return None;
+        }
+        let inverse = eigen.eigenvectors
+            * Mat3::from_diagonal(&eigen.eigenvalues.map(|v| 1.0 / v))
+            * eigen.eigenvectors.transpose();
+        Some(Support {
+            metric: 0.5 * (inverse + inverse.transpose()),
+            reach: Vec3::from_fn(|i, _| t[(i, i)].sqrt()),
+            radius: eigen.eigenvalues.max().sqrt(),
+        })
+    }
+
+    /// The sphere of radius `a`.
+    pub fn sphere(a: f64) -> Support {
+        Support {
+            metric: Mat3::identity() / (a * a),
+            reach: Vec3::repeat(a),
+            radius: a,
+        }
+    }
+
+    /// z = √(Yᵀ A Y).
+    pub fn z(&self, y: Vec3) -> f64 {
+        y.dot(&(self.metric * y)).max(0.0).sqrt()
+    }
+}
+
+/// The kernel φ_a(Y) and its gradient ∇_Y φ_a for the support `a`: the cubic B-spline of
+/// z = √(Yᵀ A Y) (the seed's |Y|/a for a sphere).
+pub fn kernel(y: Vec3, a: &Support) -> (f64, Vec3) {
+    let ay = a.metric * y;
+    let z = y.dot(&ay).max(0.0).sqrt();
+    let (w, dw_dz) = cubic_spline(z);
+    let gradient = if z > 0.0 && w > 0.0 {
+        ay * (dw_dz / z)
+    } else {
+        Vec3::zeros()
+    };
+    (w, gradient)
+}
+
+/// Default normalized support c (a = c·h); see the module docs for the measurement.
+pub const DEFAULT_SUPPORT: f64 = 1.5;
+
+/// The support of every node: the ellipsoid of c² S², S² = mean over the elements at the node
+/// of H Hᵀ, H the matrix of the element's three edges at the node (the local nodal spacing
+/// tensor). On a lattice of spacings hᵢ this is the box-aligned ellipsoid of semi-axes c·hᵢ;
+/// on a mesh of thin or turned elements the ellipsoid turns and stretches with them. `None`
+/// for a node whose elements are degenerate.
+pub fn supports(mesh: &crate::mesh::Mesh, c: f64) -> Vec<Support> {
+    use crate::mesh::HEX_CORNERS;
+    mesh.node_elements()
+        .iter()
+        .enumerate()
+        .map(|(j, adjacent)| {
+            let mut tensor = Mat3::zeros();
+            for &(e, a) in adjacent {
+                for b in 0..8 {
+                    let differing = (0..3)
+                        .filter(|&i| HEX_CORNERS[a][i] != HEX_CORNERS[b][i])
+                        .count();
+                    if differing == 1 {
+                        let edge = mesh.nodes[mesh.hexes[e][b]] - mesh.nodes[j];
+                        tensor += edge * edge.transpose();
+                    }
+                }
+            }
+            let tensor = tensor * (c * c / adjacent.len().max(1) as f64);
+            Support::from_tensor(tensor).unwrap_or_else(|| Support::sphere(0.0))
+        })
+        .collect()
 }
 
 /// The moment matrix at a point is singular or too ill-conditioned to invert.
@@ -53,35 +183,29 @@ pub struct IllConditioned {
 pub const MAX_CONDITION: f64 = 1e10;
 
 /// RK shape functions φ_J(x) and gradients ∇φ_J(x) at `x`, for candidate neighbours
-/// `(position X_J, support a_J)`; `scale` is the basis scaling length (the evaluation point's
-/// support). Entries of candidates outside their support get φ = 0. Fills `phi` and `grad`
-/// (same length as `candidates`).
+/// `(position X_J, support a_J)`; `scale` is the basis scaling per axis (the evaluation
+/// point's support reach). Candidates outside their support get φ = 0. Fills `phi` and `grad` (same
+/// length as `candidates`).
 pub fn shape_functions(
     x: Vec3,
-    scale: f64,
-    candidates: &[(Vec3, f64)],
+    scale: Vec3,
+    candidates: &[(Vec3, Support)],
     phi: &mut Vec<f64>,
     grad: &mut Vec<Vec3>,
 ) -> Result<(), IllConditioned> {
-    let basis = |y: Vec3| Vector4::new(1.0, y.x / scale, y.y / scale, y.z / scale);
+    let basis = |y: Vec3| Vector4::new(1.0, y.x / scale.x, y.y / scale.y, y.z / scale.z);
     let basis_derivative = |i: usize| {
         let mut e = Vector4::zeros();
-        e[i + 1] = 1.0 / scale;
+        e[i + 1] = 1.0 / scale[i];
         e
     };
     let mut m = Matrix4::zeros();
     let mut dm = [Matrix4::zeros(); 3];
     let mut kernels = Vec::with_capacity(candidates.len());
     let mut neighbours = 0;
-    for &(xj, a) in candidates {
+    for (xj, a) in candidates {
         let y = x - xj;
-        let r = y.norm();
-        let (w, dw_dz) = cubic_spline(r / a);
-        let dw = if r > 0.0 {
-            y * (dw_dz / (a * r))
-        } else {
-            Vec3::zeros()
-        };
+        let (w, dw) = kernel(y, a);
         kernels.push((w, dw));
         if w == 0.0 {
             continue;
@@ -129,13 +253,15 @@ pub fn shape_functions(
     Ok(())
 }
 
-/// A uniform cell grid over a point set for neighbour queries. Cells hold point indices in
-/// increasing order, and queries visit cells in a fixed order, so the same query gives the
-/// same neighbours in the same order on every run.
+/// A uniform grid of box cells over a point set for neighbour queries. Cells hold point
+/// indices in increasing order and queries return them sorted, so the same query gives the
+/// same neighbours in the same order on every run. (A k-d tree crate would serve too; supports
+/// here are all about the same size, for which a uniform grid is the simpler and faster
+/// structure, and it is built in one counting pass.)
 #[derive(Clone, Debug)]
 pub struct CellGrid {
     origin: Vec3,
-    cell: f64,
+    cell: Vec3,
     dims: [usize; 3],
     /// Cell c holds `points[starts[c]..starts[c + 1]]`.
     starts: Vec<usize>,
@@ -143,12 +269,12 @@ pub struct CellGrid {
 }
 
 impl CellGrid {
-    /// A grid of cubic cells of edge `cell` over `positions`.
-    pub fn new(positions: &[Vec3], cell: f64) -> CellGrid {
+    /// A grid of box cells of edges `cell` over `positions`.
+    pub fn new(positions: &[Vec3], cell: Vec3) -> CellGrid {
         let (lo, hi) = crate::mesh::bounding_box(positions);
-        let dims = [0, 1, 2].map(|a| (((hi[a] - lo[a]) / cell).floor() as usize + 1).max(1));
+        let dims = [0, 1, 2].map(|a| (((hi[a] - lo[a]) / cell[a]).floor() as usize + 1).max(1));
         let index = |x: &Vec3| {
-            let c = [0, 1, 2].map(|a| (((x[a] - lo[a]) / cell) as usize).min(dims[a] - 1));
+            let c = [0, 1, 2].map(|a| (((x[a] - lo[a]) / cell[a]) as usize).min(dims[a] - 1));
             c[0] + dims[0] * (c[1] + dims[1] * c[2])
         };
         let count = dims[0] * dims[1] * dims[2];
@@ -175,22 +301,29 @@ impl CellGrid {
         }
     }
 
-    /// Fills `out` with every point closer than `radius` to `x`, in increasing order.
-    pub fn within(&self, positions: &[Vec3], x: Vec3, radius: f64, out: &mut Vec<usize>) {
+    /// Fills `out` with every point p for which `keep(p)` holds among those within the box
+    /// |X_p − x| < `half` (per axis), in increasing order.
+    pub fn within(
+        &self,
+        positions: &[Vec3],
+        x: Vec3,
+        half: Vec3,
+        keep: impl Fn(usize) -> bool,
+        out: &mut Vec<usize>,
+    ) {
         out.clear();
-        let reach = (radius / self.cell).ceil() as isize;
-        let centre = [0, 1, 2].map(|a| ((x[a] - self.origin[a]) / self.cell).floor() as isize);
         let range = |a: usize| {
-            let lo = (centre[a] - reach).max(0);
-            let hi = (centre[a] + reach).min(self.dims[a] as isize - 1);
-            lo..=hi
+            let lo = ((x[a] - half[a] - self.origin[a]) / self.cell[a]).floor() as isize;
+            let hi = ((x[a] + half[a] - self.origin[a]) / self.cell[a]).floor() as isize;
+            lo.max(0)..=hi.min(self.dims[a] as isize - 1)
         };
         for k in range(2) {
             for j in range(1) {
                 for i in range(0) {
                     let c = i as usize + self.dims[0] * (j as usize + self.dims[1] * k as usize);
                     for &p in &self.points[self.starts[c]..self.starts[c + 1]] {
-                        if (positions[p as usize] - x).norm() < radius {
+                        let d = positions[p as usize] - x;
+                        if (0..3).all(|a| d[a].abs() < half[a]) && keep(p as usize) {
                             out.push(p as usize);
                         }
                     }
@@ -198,6 +331,59 @@ impl CellGrid {
             }
         }
         out.sort_unstable();
+    }
+}
+
+/// The kernel neighbours of every point of `positions` whose support semi-axes are `support`:
+/// a grid with cells as large as the largest support, and the query "every J with
+/// φ_aJ(x − X_J) > 0".
+pub struct Neighbours<'a> {
+    positions: &'a [Vec3],
+    support: &'a [Support],
+    reach: Vec3,
+    grid: CellGrid,
+}
+
+impl<'a> Neighbours<'a> {
+    /// The search structure for nodes at `positions` with supports `support`.
+    pub fn new(positions: &'a [Vec3], support: &'a [Support]) -> Neighbours<'a> {
+        let reach = support.iter().fold(Vec3::zeros(), |r, a| r.sup(&a.reach));
+        Neighbours {
+            positions,
+            support,
+            reach,
+            grid: CellGrid::new(positions, reach),
+        }
+    }
+
+    /// Fills `out` with the nodes J whose support covers `x`, in increasing order.
+    pub fn covering(&self, x: Vec3, out: &mut Vec<usize>) {
+        let (positions, support) = (self.positions, self.support);
+        self.grid.within(
+            positions,
+            x,
+            self.reach,
+            |j| support[j].z(x - positions[j]) < 1.0,
+            out,
+        );
+    }
+
+    /// The shape functions at `x` (basis scale `scale`) of the nodes covering it: fills `near`
+    /// with the nodes and `phi`, `grad` with their values and gradients.
+    pub fn shape_functions(
+        &self,
+        x: Vec3,
+        scale: Vec3,
+        near: &mut Vec<usize>,
+        phi: &mut Vec<f64>,
+        grad: &mut Vec<Vec3>,
+    ) -> Result<(), IllConditioned> {
+        self.covering(x, near);
+        let candidates: Vec<(Vec3, Support)> = near
+            .iter()
+            .map(|&j| (self.positions[j], self.support[j]))
+            .collect();
+        shape_functions(x, scale, &candidates, phi, grad)
     }
 }
 
@@ -268,13 +454,10 @@ pub fn octant_face_points(x: &[Vec3; 8], corner: usize) -> [FacePoint; 24] {
 pub fn smoothed_stencils(
     mesh: &crate::mesh::Mesh,
     integration: &crate::integration::NodalIntegration,
-    support: &[f64],
+    support: &[Support],
 ) -> Result<(StencilRows, StencilRows), IllConditioned> {
-    let reach = support.iter().copied().fold(0.0, f64::max);
-    let grid = CellGrid::new(&mesh.nodes, reach);
-    let mut near = Vec::new();
-    let mut candidates = Vec::new();
-    let (mut phi, mut grad) = (Vec::new(), Vec::new());
+    let neighbours = Neighbours::new(&mesh.nodes, support);
+    let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
     let mut point_rows = Vec::with_capacity(mesh.nodes.len());
     let mut subcell_rows = Vec::with_capacity(integration.subcell_volume.len());
     for (i, adjacent) in mesh.node_elements().iter().enumerate() {
@@ -284,11 +467,13 @@ pub fn smoothed_stencils(
             let hex = mesh.hexes[e].map(|n| mesh.nodes[n]);
             let mut cell: std::collections::BTreeMap<usize, Vec3> = Default::default();
             for fp in octant_face_points(&hex, a) {
-                grid.within(&mesh.nodes, fp.position, reach, &mut near);
-                near.retain(|&j| (mesh.nodes[j] - fp.position).norm() < support[j]);
-                candidates.clear();
-                candidates.extend(near.iter().map(|&j| (mesh.nodes[j], support[j])));
-                shape_functions(fp.position, support[i], &candidates, &mut phi, &mut grad)?;
+                neighbours.shape_functions(
+                    fp.position,
+                    support[i].reach,
+                    &mut near,
+                    &mut phi,
+                    &mut grad,
+                )?;
                 for (&j, &f) in near.iter().zip(&phi) {
                     if f != 0.0 {
                         *cell.entry(j).or_insert_with(Vec3::zeros) += fp.normal_area * f;
@@ -307,10 +492,86 @@ pub fn smoothed_stencils(
     Ok((point_rows, subcell_rows))
 }
 
+/// The nodal values of the RK shape functions, Λ_IJ = φ_J(X_I), one row per node: the map
+/// u = Λ d from RK coefficients d to nodal values u. Entries with φ = 0 are left out.
+pub fn nodal_values(
+    nodes: &[Vec3],
+    support: &[Support],
+) -> Result<Vec<Vec<(usize, f64)>>, IllConditioned> {
+    let neighbours = Neighbours::new(nodes, support);
+    let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+    let mut rows = Vec::with_capacity(nodes.len());
+    for (i, &x) in nodes.iter().enumerate() {
+        neighbours.shape_functions(x, support[i].reach, &mut near, &mut phi, &mut grad)?;
+        rows.push(
+            near.iter()
+                .zip(&phi)
+                .filter(|(_, &f)| f != 0.0)
+                .map(|(&j, &f)| (j, f))
+                .collect(),
+        );
+    }
+    Ok(rows)
+}
+
+/// ∮_∂Ω φ_J n dA for every node J, with the face points of [`octant_face_points`] on the
+/// octant faces that lie on the body's boundary: what the Galerkin patch test compares the
+/// internal force with (f_J = P ∮ φ_J n dA for a uniform first Piola–Kirchhoff stress P).
+pub fn boundary_integrals(
+    mesh: &crate::mesh::Mesh,
+    support: &[Support],
+) -> Result<Vec<Vec3>, IllConditioned> {
+    let boundary_faces: std::collections::HashSet<[usize; 4]> = mesh
+        .boundary_faces()
+        .into_iter()
+        .map(|mut f| {
+            f.sort_unstable();
+            f
+        })
+        .collect();
+    let neighbours = Neighbours::new(&mesh.nodes, support);
+    let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+    let mut boundary = vec![Vec3::zeros(); mesh.nodes.len()];
+    for hex in &mesh.hexes {
+        let x = hex.map(|i| mesh.nodes[i]);
+        for corner in 0..8 {
+            let c = crate::mesh::HEX_CORNERS[corner];
+            let points = octant_face_points(&x, corner);
+            for axis in 0..3 {
+                // Only the octant face at the corner's ±1 can lie on an element face; it is
+                // on the body's boundary if that element face is.
+                let Some(face) = crate::mesh::HEX_FACES.iter().find(|f| {
+                    f.iter()
+                        .all(|&b| crate::mesh::HEX_CORNERS[b][axis] == c[axis])
+                }) else {
+                    continue;
+                };
+                let mut key = face.map(|b| hex[b]);
+                key.sort_unstable();
+                if !boundary_faces.contains(&key) {
+                    continue;
+                }
+                for fp in &points[(2 * axis + 1) * 4..(2 * axis + 2) * 4] {
+                    neighbours.shape_functions(
+                        fp.position,
+                        support[hex[corner]].reach,
+                        &mut near,
+                        &mut phi,
+                        &mut grad,
+                    )?;
+                    for (&j, &f) in near.iter().zip(&phi) {
+                        boundary[j] += fp.normal_area * f;
+                    }
+                }
+            }
+        }
+    }
+    Ok(boundary)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Mat3;
 
     /// A lattice of n³ points at spacing h, optionally moved by up to ± jitter·h.
     fn lattice(n: usize, h: f64, jitter: f64) -> Vec<Vec3> {
@@ -343,61 +604,97 @@ mod tests {
         assert_eq!(cubic_spline(1.5), (0.0, 0.0));
     }
 
+    /// A block of n³ nodes at spacing h whose nodes are moved by up to ± jitter·h.
+    fn jittered_block(n: usize, h: f64, jitter: f64) -> crate::mesh::Mesh {
+        let e = (n - 1) as f64;
+        let mut mesh = crate::mesh::Mesh::block(Vec3::zeros(), Vec3::repeat(e * h), [n - 1; 3]);
+        for (x, p) in mesh.nodes.iter_mut().zip(lattice(n, h, jitter)) {
+            *x += p - x.map(|c| (c / h).round() * h);
+        }
+        mesh
+    }
+
     /// The four reproducing conditions Σφ = 1, Σφ X = x, Σ∇φ = 0, Σ X ⊗ ∇φ = 1 hold to 1e-10
-    /// at interior, edge and corner points of a regular lattice and of one perturbed by 20 %
-    /// of h, with supports a = 2h.
+    /// at interior, edge and corner nodes and between nodes, on a regular lattice and on one
+    /// perturbed by 20 % of h, with the default support and with c = 2.
     #[test]
     fn reproducing_conditions() {
         let (n, h) = (6, 0.01);
-        for jitter in [0.0, 0.2] {
-            let nodes = lattice(n, h, jitter);
-            let support = 2.0 * h;
-            let grid = CellGrid::new(&nodes, support);
-            let id = |i: usize, j: usize, k: usize| i + n * (j + n * k);
-            let (mid, last) = (n / 2, n - 1);
-            let probes = [
-                id(mid, mid, mid),    // interior
-                id(mid, 0, 0),        // edge
-                id(0, 0, 0),          // corner
-                id(last, last, last), // opposite corner
-            ];
-            let mut near = Vec::new();
-            let (mut phi, mut grad) = (Vec::new(), Vec::new());
-            for &p in &probes {
-                let x = nodes[p];
-                grid.within(&nodes, x, support, &mut near);
-                let candidates: Vec<(Vec3, f64)> =
-                    near.iter().map(|&j| (nodes[j], support)).collect();
-                shape_functions(x, support, &candidates, &mut phi, &mut grad).unwrap();
-                let sum: f64 = phi.iter().sum();
-                let first: Vec3 = candidates
-                    .iter()
-                    .zip(&phi)
-                    .map(|((xj, _), f)| xj * *f)
-                    .sum();
-                let grad_sum: Vec3 = grad.iter().sum();
-                let mut identity = Mat3::zeros();
-                for ((xj, _), g) in candidates.iter().zip(&grad) {
-                    identity += xj * g.transpose();
+        for c in [DEFAULT_SUPPORT, 2.0] {
+            for jitter in [0.0, 0.2] {
+                let mesh = jittered_block(n, h, jitter);
+                let support = supports(&mesh, c);
+                let neighbours = Neighbours::new(&mesh.nodes, &support);
+                let id = |i: usize, j: usize, k: usize| i + n * (j + n * k);
+                let (mid, last) = (n / 2, n - 1);
+                let probes = [
+                    id(mid, mid, mid),    // interior
+                    id(mid, 0, 0),        // edge
+                    id(0, 0, 0),          // corner
+                    id(last, last, last), // opposite corner
+                    id(0, mid, last),     // edge
+                ];
+                let points = probes.iter().map(|&p| (p, mesh.nodes[p])).chain([
+                    (id(mid, mid, mid), Vec3::new(2.37, 2.61, 1.18) * h),
+                    (id(0, 0, 0), Vec3::new(0.12, 0.31, 0.2) * h),
+                ]);
+                let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+                for (p, x) in points {
+                    let label = format!("c {c}, jitter {jitter}, near node {p}, x {x:?}");
+                    neighbours
+                        .shape_functions(x, support[p].reach, &mut near, &mut phi, &mut grad)
+                        .unwrap();
+                    let sum: f64 = phi.iter().sum();
+                    let first: Vec3 = near
+                        .iter()
+                        .zip(&phi)
+                        .map(|(&j, f)| mesh.nodes[j] * *f)
+                        .sum();
+                    let grad_sum: Vec3 = grad.iter().sum();
+                    let mut identity = Mat3::zeros();
+                    for (&j, g) in near.iter().zip(&grad) {
+                        identity += mesh.nodes[j] * g.transpose();
+                    }
+                    assert!((sum - 1.0).abs() < 1e-10, "{label}: Σφ = {sum}");
+                    assert!(
+                        (first - x).norm() < 1e-10 * h,
+                        "{label}: Σφ X − x = {:e}",
+                        (first - x).norm()
+                    );
+                    assert!(grad_sum.norm() * h < 1e-10, "{label}: Σ∇φ = {grad_sum:?}");
+                    assert!(
+                        (identity - Mat3::identity()).norm() < 1e-10,
+                        "{label}: Σ X⊗∇φ − 1 = {:e}",
+                        (identity - Mat3::identity()).norm()
+                    );
                 }
-                assert!(
-                    (sum - 1.0).abs() < 1e-10,
-                    "jitter {jitter}, probe {p}: Σφ = {sum}"
-                );
-                assert!(
-                    (first - x).norm() < 1e-10 * h,
-                    "jitter {jitter}, probe {p}: Σφ X − x = {:e}",
-                    (first - x).norm()
-                );
-                assert!(
-                    grad_sum.norm() * h < 1e-10,
-                    "jitter {jitter}, probe {p}: Σ∇φ = {grad_sum:?}"
-                );
-                assert!(
-                    (identity - Mat3::identity()).norm() < 1e-10,
-                    "jitter {jitter}, probe {p}: Σ X⊗∇φ − 1 = {:e}",
-                    (identity - Mat3::identity()).norm()
-                );
+            }
+        }
+    }
+
+    /// On an anisotropic block the supports are the box-aligned ellipsoids of semi-axes c
+    /// times each axis's spacing; on a block turned by 30° about z they turn with it.
+    #[test]
+    fn supports_follow_the_local_spacing() {
+        let mut mesh =
+            crate::mesh::Mesh::block(Vec3::zeros(), Vec3::new(0.01, 0.01, 0.1), [2, 2, 200]);
+        let semi_axes = Vec3::new(7.5e-3, 7.5e-3, 7.5e-4);
+        for a in supports(&mesh, 1.5) {
+            assert!((a.reach - semi_axes).norm() < 1e-15);
+            let expected = Mat3::from_diagonal(&semi_axes.map(|s| 1.0 / (s * s)));
+            assert!((a.metric - expected).norm() < 1e-9 * expected.norm());
+            assert!((a.radius - 7.5e-3).abs() < 1e-15);
+        }
+        let turn = nalgebra::Rotation3::from_axis_angle(&Vec3::z_axis(), 0.5);
+        for x in &mut mesh.nodes {
+            *x = turn * *x;
+        }
+        let r = turn.into_inner();
+        for a in supports(&mesh, 1.5) {
+            for i in 0..3 {
+                let axis = r.column(i).into_owned();
+                let z = a.z(axis * semi_axes[i]);
+                assert!((z - 1.0).abs() < 1e-12, "axis {i}: z = {z}");
             }
         }
     }
@@ -407,19 +704,19 @@ mod tests {
     fn gradients_match_finite_differences() {
         let h = 0.01;
         let nodes = lattice(5, h, 0.2);
-        let support = 2.0 * h;
-        let candidates: Vec<(Vec3, f64)> = nodes.iter().map(|&x| (x, support)).collect();
+        let support = Support::sphere(2.0 * h);
+        let candidates: Vec<(Vec3, Support)> = nodes.iter().map(|&x| (x, support)).collect();
         let x = Vec3::new(2.3, 1.7, 2.1) * h;
         let (mut phi, mut grad) = (Vec::new(), Vec::new());
-        shape_functions(x, support, &candidates, &mut phi, &mut grad).unwrap();
+        shape_functions(x, support.reach, &candidates, &mut phi, &mut grad).unwrap();
         let (mut plus, mut minus, mut unused) = (Vec::new(), Vec::new(), Vec::new());
         let step = 1e-6 * h;
         let scale = grad.iter().map(|g| g.norm()).fold(0.0, f64::max);
         for i in 0..3 {
             let mut e = Vec3::zeros();
             e[i] = step;
-            shape_functions(x + e, support, &candidates, &mut plus, &mut unused).unwrap();
-            shape_functions(x - e, support, &candidates, &mut minus, &mut unused).unwrap();
+            shape_functions(x + e, support.reach, &candidates, &mut plus, &mut unused).unwrap();
+            shape_functions(x - e, support.reach, &candidates, &mut minus, &mut unused).unwrap();
             for j in 0..candidates.len() {
                 let fd = (plus[j] - minus[j]) / (2.0 * step);
                 assert!(
@@ -435,14 +732,22 @@ mod tests {
     #[test]
     fn too_few_neighbours_is_an_error() {
         let (mut phi, mut grad) = (Vec::new(), Vec::new());
-        let lone = [(Vec3::zeros(), 1.0)];
-        let err = shape_functions(Vec3::zeros(), 1.0, &lone, &mut phi, &mut grad).unwrap_err();
-        assert_eq!(err.neighbours, 1);
-        let line: Vec<(Vec3, f64)> = (0..5)
-            .map(|i| (Vec3::new(i as f64 * 0.3, 0.0, 0.0), 1.0))
-            .collect();
+        let one = Support::sphere(1.0);
+        let lone = [(Vec3::zeros(), one)];
         let err =
-            shape_functions(Vec3::new(0.6, 0.0, 0.0), 1.0, &line, &mut phi, &mut grad).unwrap_err();
+            shape_functions(Vec3::zeros(), one.reach, &lone, &mut phi, &mut grad).unwrap_err();
+        assert_eq!(err.neighbours, 1);
+        let line: Vec<(Vec3, Support)> = (0..5)
+            .map(|i| (Vec3::new(i as f64 * 0.3, 0.0, 0.0), one))
+            .collect();
+        let err = shape_functions(
+            Vec3::new(0.6, 0.0, 0.0),
+            one.reach,
+            &line,
+            &mut phi,
+            &mut grad,
+        )
+        .unwrap_err();
         assert_eq!(err.neighbours, 5);
     }
 
@@ -459,7 +764,7 @@ mod tests {
             *x = *p;
         }
         let ni = crate::integration::NodalIntegration::fe(&mesh).unwrap();
-        let support = vec![2.0 * h; mesh.nodes.len()];
+        let support = vec![Support::sphere(2.0 * h); mesh.nodes.len()];
         let (points, subcells) = smoothed_stencils(&mesh, &ni, &support).unwrap();
         let a = Mat3::new(0.3, -0.1, 0.2, 0.05, -0.4, 0.1, 0.2, 0.3, 0.25);
         let reproduce = |row: &[(usize, Vec3)]| {
@@ -498,50 +803,7 @@ mod tests {
                 interior[j] += g * ni.volume[i];
             }
         }
-        let boundary_faces: std::collections::HashSet<[usize; 4]> = mesh
-            .boundary_faces()
-            .into_iter()
-            .map(|mut f| {
-                f.sort_unstable();
-                f
-            })
-            .collect();
-        let grid = CellGrid::new(&mesh.nodes, 2.0 * h);
-        let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
-        let mut boundary = vec![Vec3::zeros(); n];
-        for hex in &mesh.hexes {
-            let x = hex.map(|i| mesh.nodes[i]);
-            for corner in 0..8 {
-                let c = crate::mesh::HEX_CORNERS[corner];
-                let points = octant_face_points(&x, corner);
-                for axis in 0..3 {
-                    // Only the face at the corner's ±1 can lie on an element face; it is on
-                    // the body's boundary if that element face is.
-                    let face = crate::mesh::HEX_FACES
-                        .iter()
-                        .find(|f| {
-                            f.iter()
-                                .all(|&b| crate::mesh::HEX_CORNERS[b][axis] == c[axis])
-                        })
-                        .unwrap();
-                    let mut key = face.map(|b| hex[b]);
-                    key.sort_unstable();
-                    if !boundary_faces.contains(&key) {
-                        continue;
-                    }
-                    for fp in &points[(2 * axis + 1) * 4..(2 * axis + 2) * 4] {
-                        grid.within(&mesh.nodes, fp.position, 2.0 * h, &mut near);
-                        let candidates: Vec<(Vec3, f64)> =
-                            near.iter().map(|&j| (mesh.nodes[j], 2.0 * h)).collect();
-                        shape_functions(fp.position, 2.0 * h, &candidates, &mut phi, &mut grad)
-                            .unwrap();
-                        for (&j, &f) in near.iter().zip(&phi) {
-                            boundary[j] += fp.normal_area * f;
-                        }
-                    }
-                }
-            }
-        }
+        let boundary = boundary_integrals(&mesh, &support).unwrap();
         let scale = boundary.iter().map(|b| b.norm()).fold(0.0, f64::max);
         for j in 0..n {
             assert!(
@@ -551,21 +813,31 @@ mod tests {
         }
     }
 
-    /// The grid finds exactly the points a brute-force search finds, in increasing order.
+    /// The grid finds exactly the nodes a brute-force search finds, in increasing order, for
+    /// anisotropic supports of different sizes.
     #[test]
-    fn grid_matches_brute_force() {
+    fn neighbours_match_brute_force() {
         let nodes = lattice(7, 1.0, 0.3);
-        let grid = CellGrid::new(&nodes, 1.5);
+        let support: Vec<Support> = (0..nodes.len())
+            .map(|j| {
+                let s = Vec3::new(1.2 + 0.1 * (j % 5) as f64, 1.5, 0.9 + 0.2 * (j % 3) as f64);
+                let turn = nalgebra::Rotation3::from_euler_angles(0.3 * j as f64, 0.2, 0.1);
+                let t = turn * Mat3::from_diagonal(&s.component_mul(&s)) * turn.inverse();
+                Support::from_tensor(t).unwrap()
+            })
+            .collect();
+        let neighbours = Neighbours::new(&nodes, &support);
         let mut near = Vec::new();
         for x in [
             Vec3::new(3.1, 2.9, 3.2),
             Vec3::new(0.0, 0.0, 0.0),
             Vec3::new(6.2, 0.1, 5.9),
         ] {
-            grid.within(&nodes, x, 1.5, &mut near);
+            neighbours.covering(x, &mut near);
             let brute: Vec<usize> = (0..nodes.len())
-                .filter(|&j| (nodes[j] - x).norm() < 1.5)
+                .filter(|&j| support[j].z(x - nodes[j]) < 1.0)
                 .collect();
+            assert!(!brute.is_empty());
             assert_eq!(near, brute);
         }
     }

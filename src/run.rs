@@ -162,6 +162,8 @@ pub struct RunSummary {
     pub bytes: u64,
     /// Where it is.
     pub path: PathBuf,
+    /// RK points: the mean iterations per step of the two nodal-value solves.
+    pub rk_iterations: Option<f64>,
 }
 
 impl RunSummary {
@@ -322,6 +324,10 @@ pub fn run_scenario(
         frames: stats.frames,
         bytes: stats.bytes,
         path: stats.path,
+        rk_iterations: state
+            .coefficients
+            .as_ref()
+            .map(|c| c.total_iterations as f64 / steps.max(1) as f64),
     })
 }
 
@@ -438,7 +444,25 @@ fn setup(loaded: &Loaded, model: &Model, first_dt: f64, options: &RunOptions) ->
             ("points".into(), model.points().to_string()),
             ("elements".into(), model.mesh.hexes.len().to_string()),
             ("first time step (s)".into(), format!("{:.4e}", first_dt)),
-        ],
+        ]
+        .into_iter()
+        .chain(model.rk.iter().flat_map(|rk| {
+            [
+                (
+                    "RK normalized support c".to_string(),
+                    rk.normalized_support.to_string(),
+                ),
+                (
+                    "RK neighbours per point (mean)".to_string(),
+                    format!(
+                        "{:.1}",
+                        rk.neighbours.iter().map(|&n| f64::from(n)).sum::<f64>()
+                            / rk.neighbours.len() as f64
+                    ),
+                ),
+            ]
+        }))
+        .collect(),
         surface_triangles: model
             .surface
             .iter()
@@ -509,6 +533,9 @@ pub fn summary_text(s: &RunSummary) -> String {
         lo.z * 1e3,
         hi.z * 1e3
     );
+    if let Some(iterations) = s.rk_iterations {
+        out += &format!("  RK nodal-value solves: {iterations:.1} iterations per step\n");
+    }
     for (name, value, point) in &s.peaks {
         out += &format!("  largest {name} at the end: {value:.4} (point {point})\n");
     }
@@ -533,24 +560,38 @@ pub struct BenchResult {
     pub steps: u64,
     /// Points of the model.
     pub points: usize,
+    /// Seconds to build the model and the initial state (stencils, RK map) of each repetition.
+    pub build_seconds: Vec<f64>,
+    /// Memory of the model's and the state's arrays per node (bytes).
+    pub bytes_per_node: f64,
 }
 
 impl BenchResult {
     /// The median of the samples (µs per node-cycle).
     pub fn median(&self) -> f64 {
-        let mut s = self.samples.clone();
-        s.sort_by(f64::total_cmp);
-        let n = s.len();
-        if n % 2 == 1 {
-            s[n / 2]
-        } else {
-            0.5 * (s[n / 2 - 1] + s[n / 2])
-        }
+        median(&self.samples)
+    }
+
+    /// The median build time (s).
+    pub fn median_build(&self) -> f64 {
+        median(&self.build_seconds)
+    }
+}
+
+/// The median of a non-empty sample.
+fn median(samples: &[f64]) -> f64 {
+    let mut s = samples.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
     }
 }
 
 /// Times the step loop of `loaded` `repeat` times on each thread count (model building and
-/// output excluded).
+/// output excluded), and the model building on its own.
 pub fn bench(
     loaded: &Loaded,
     threads: &[usize],
@@ -575,9 +616,14 @@ pub fn bench(
             samples: Vec::new(),
             steps: 0,
             points: 0,
+            build_seconds: Vec::new(),
+            bytes_per_node: 0.0,
         };
         for _ in 0..repeat {
+            let start = Instant::now();
             let (model, mut state) = pool.install(|| loaded.build())?;
+            result.build_seconds.push(start.elapsed().as_secs_f64());
+            result.bytes_per_node = (model.bytes() + state.bytes()) as f64 / model.points() as f64;
             let start = Instant::now();
             pool.install(|| drive(&model, &mut state, &schedule, &stop, None, |_| {}));
             let seconds = start.elapsed().as_secs_f64();

@@ -126,6 +126,9 @@ pub struct SolverSection {
     pub bulk_viscosity_quadratic: f64,
     /// Stabilization factor α of the nodal integration (default 1.0).
     pub stabilization: f64,
+    /// Normalized RK support c: a kernel reaches c times the local nodal spacing along each
+    /// axis (default [`crate::rk::DEFAULT_SUPPORT`]); used by RK points.
+    pub rk_support: f64,
 }
 
 impl Default for SolverSection {
@@ -136,6 +139,7 @@ impl Default for SolverSection {
             bulk_viscosity_linear: c.bulk_linear,
             bulk_viscosity_quadratic: c.bulk_quadratic,
             stabilization: c.stabilization,
+            rk_support: crate::rk::DEFAULT_SUPPORT,
         }
     }
 }
@@ -641,14 +645,11 @@ fn set_path(node: &mut toml::Value, segments: &[&str], value: toml::Value) -> Re
 pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     let bad = |field: &str, reason: String| Err(invalid(file, field, &reason));
     match s.method {
-        Method::Fe => {}
-        Method::Rk | Method::Coupled => {
+        Method::Fe | Method::Rk => {}
+        Method::Coupled => {
             return bad(
                 "method",
-                format!(
-                    "method \"{}\" is not available in this version: RK particles and the FE→RK coupling are not implemented yet; use \"fe\"",
-                    s.method.name()
-                ),
+                "method \"coupled\" is not available in this version: the FE→RK conversion is not implemented yet; use \"fe\" or \"rk\"".into(),
             )
         }
     }
@@ -702,6 +703,15 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
             format!(
                 "must be in [0, 1] (1 integrates the octants exactly; more would outrun the stable time step), got {}",
                 sv.stabilization
+            ),
+        );
+    }
+    if !(1.0..=3.0).contains(&sv.rk_support) {
+        return bad(
+            "solver.rk_support",
+            format!(
+                "must be in [1, 3] (below 1 a kernel misses its neighbours; above 3 stencils hold hundreds of nodes), got {}",
+                sv.rk_support
             ),
         );
     }
@@ -1234,6 +1244,12 @@ impl Loaded {
             s.initial_temperature,
         )
         .map_err(|e| BuildError::Scenario(invalid(file, "mesh", &e.to_string())))?;
+        let model = match s.method {
+            Method::Fe => model,
+            Method::Rk | Method::Coupled => model.into_rk(s.solver.rk_support).map_err(|e| {
+                BuildError::Scenario(invalid(file, "solver.rk_support", &e.to_string()))
+            })?,
+        };
         let state = State::new(&model, velocity)?;
         Ok((model, state))
     }

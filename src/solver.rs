@@ -27,6 +27,17 @@
 //! and fails at 1.4. So the critical factor is 1.0–1.1 for the worst case measured, and 0.9
 //! keeps a margin of at least 10 %.
 //!
+//! RK points: the same formula on the elements around them, times κ = 0.9
+//! ([`RK_TIME_STEP_FACTOR`]; for an element whose nodes have coupling R, 1 − (1 − κ) max R).
+//! RK stiffness acts on nodal values through Λ⁻¹ ([`crate::transform`]), which raises the
+//! highest frequency above FE's on irregular meshes: ω_max(RK)/ω_max(FE) on the same nodes and
+//! masses is 1.02 on a regular 4³ block, 1.08 with nodes moved by ±15 % of h, and 1.20 on a
+//! quarter-cylinder O-grid (4 × 4 divisions), at c = 1.5. Measured with κ = 1: the RK elastic
+//! bar runs stable at s = 0.98 and inverts a point within 7 µs at s = 1.0; the RK Taylor bar
+//! (6 × 60, 30 µs) keeps its energy balance (2.7e-3) at s = 1.0 and loses it at 1.1 (4e-2).
+//! With κ = 0.9 and s = 0.9 an RK element runs at 0.81 of the formula: a margin of 17 % below
+//! the bar's limit, which also covers the cylinder's 1.20.
+//!
 //! # Bulk viscosity
 //!
 //! q = ρ L (C_Q L (tr D)² − C_L c tr D) for tr D < 0, else 0 (von Neumann–Richtmyer quadratic
@@ -57,7 +68,11 @@ use crate::fe;
 use crate::integration::NodalIntegration;
 use crate::material::{self, Material};
 use crate::mesh::{Face, Mesh};
+use crate::transform::{NodalMap, NotConverged};
 use crate::{Mat3, Vec3};
+
+/// The factor κ on the stable time step of an element with RK nodes (see the module docs).
+pub const RK_TIME_STEP_FACTOR: f64 = 0.9;
 
 /// Solver controls.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -119,6 +134,37 @@ pub struct Model {
     pub surface: Vec<Face>,
     /// Initial temperature (K).
     pub initial_temperature: f64,
+    /// The RK particles, when the points use RK stencils (method `rk`).
+    pub rk: Option<RkSpace>,
+}
+
+/// What RK points add to a model: supports, neighbours and the coefficient ↔ nodal-value map.
+#[derive(Clone, Debug)]
+pub struct RkSpace {
+    /// The normalized support c (a = c·h).
+    pub normalized_support: f64,
+    /// Kernel support of every node.
+    pub support: Vec<crate::rk::Support>,
+    /// Kernel neighbours of every node (the nodes whose support covers it).
+    pub neighbours: Vec<u32>,
+    /// u = Λ d and its inverse ([`crate::transform`]).
+    pub map: NodalMap,
+}
+
+/// RK coefficients of the motion (x = Λ dₓ, v = Λ dᵥ) and the last nodal internal force, the
+/// starting points of the next solves.
+#[derive(Clone, Debug)]
+pub struct Coefficients {
+    /// Position coefficients dₓ (m).
+    pub x: Vec<Vec3>,
+    /// Velocity coefficients dᵥ (m/s).
+    pub v: Vec<Vec3>,
+    /// Nodal internal force Λ⁻ᵀ f_d (N).
+    nodal_internal: Vec<Vec3>,
+    /// Iterations of the last velocity and force solves.
+    pub iterations: [usize; 2],
+    /// Iterations of every solve so far.
+    pub total_iterations: u64,
 }
 
 /// A numerical failure that ends a run.
@@ -145,6 +191,14 @@ pub enum Failure {
         part: &'static str,
         /// Its determinant.
         det: f64,
+    },
+    /// The map between RK coefficients and nodal values could not be inverted.
+    #[error("at t = {time:.6e} s: {error}")]
+    Transform {
+        /// Simulated time (s).
+        time: f64,
+        /// The solve that failed.
+        error: NotConverged,
     },
     /// A non-finite value appeared.
     #[error("non-finite {what} at node {node} at t = {time:.6e} s")]
@@ -337,6 +391,8 @@ pub struct State {
     pub contact_energy: f64,
     /// Total energy at the start (J).
     pub initial_energy: f64,
+    /// RK coefficients of the motion, for RK points.
+    pub coefficients: Option<Coefficients>,
 }
 
 impl Model {
@@ -406,7 +462,40 @@ impl Model {
             point_length,
             surface,
             initial_temperature,
+            rk: None,
         })
+    }
+
+    /// Memory held by the per-node and per-point arrays a step reads (bytes): the stencils,
+    /// masses, the RK map and supports, the reference mesh.
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of_val;
+        self.integration.bytes()
+            + size_of_val(&self.mesh.nodes[..])
+            + size_of_val(&self.mesh.hexes[..])
+            + size_of_val(&self.mass[..])
+            + size_of_val(&self.point_material[..])
+            + size_of_val(&self.point_length[..])
+            + size_of_val(&self.element_volume[..])
+            + size_of_val(&self.element_wave_modulus[..])
+            + self.rk.as_ref().map_or(0, |rk| {
+                rk.map.bytes() + size_of_val(&rk.support[..]) + size_of_val(&rk.neighbours[..])
+            })
+    }
+
+    /// The same model with every point an RK particle of normalized support `c`: RK stencils
+    /// smoothed over the same nodal domains and sub-cells, and the nodal-value map.
+    pub fn into_rk(mut self, c: f64) -> Result<Model, crate::rk::IllConditioned> {
+        let support = crate::rk::supports(&self.mesh, c);
+        self.integration = self.integration.with_rk_stencils(&self.mesh, &support)?;
+        let map = NodalMap::new(&crate::rk::nodal_values(&self.mesh.nodes, &support)?);
+        self.rk = Some(RkSpace {
+            normalized_support: c,
+            neighbours: map.row_lengths(),
+            support,
+            map,
+        });
+        Ok(self)
     }
 }
 
@@ -431,7 +520,7 @@ impl State {
             v: velocity,
             stress: vec![Mat3::zeros(); n],
             history,
-            coupling: vec![0.0; n],
+            coupling: vec![if model.rk.is_some() { 1.0 } else { 0.0 }; n],
             points: vec![PointWork::default(); n],
             force: vec![Vec3::zeros(); n],
             external: vec![Vec3::zeros(); n],
@@ -441,8 +530,16 @@ impl State {
             external_work: 0.0,
             contact_energy: 0.0,
             initial_energy: 0.0,
+            coefficients: model.rk.as_ref().map(|_| Coefficients {
+                x: model.mesh.nodes.clone(),
+                v: vec![Vec3::zeros(); n],
+                nodal_internal: vec![Vec3::zeros(); n],
+                iterations: [0; 2],
+                total_iterations: 0,
+            }),
         };
         apply_kinematic(model, &mut state, 0.0, None);
+        state.sync_coefficients(model)?;
         compute_forces(model, &mut state, 0.0)?;
         let (dt, element) = stable_time_step(model, &state)?;
         if !(dt.is_finite() && is_positive(dt)) {
@@ -474,6 +571,51 @@ impl State {
         }
     }
 
+    /// Memory held by the state's arrays (bytes).
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of_val;
+        size_of_val(&self.x[..])
+            + size_of_val(&self.v[..])
+            + size_of_val(&self.stress[..])
+            + size_of_val(&self.history[..])
+            + size_of_val(&self.coupling[..])
+            + size_of_val(&self.points[..])
+            + size_of_val(&self.force[..])
+            + size_of_val(&self.external[..])
+            + size_of_val(&self.subcell_stress[..])
+            + size_of_val(&self.subcell_tensor[..])
+            + self.coefficients.as_ref().map_or(0, |c| {
+                size_of_val(&c.x[..]) + size_of_val(&c.v[..]) + size_of_val(&c.nodal_internal[..])
+            })
+    }
+
+    /// Solves for the RK coefficients of the current nodal positions and velocities (nothing
+    /// to do for FE points): dₓ = X + Λ⁻¹(x − X), dᵥ = Λ⁻¹ v.
+    pub fn sync_coefficients(&mut self, model: &Model) -> Result<(), Failure> {
+        let (Some(rk), Some(c)) = (&model.rk, &mut self.coefficients) else {
+            return Ok(());
+        };
+        let time = self.time;
+        let failed = |error| Failure::Transform { time, error };
+        let displacement: Vec<Vec3> = self
+            .x
+            .iter()
+            .zip(&model.mesh.nodes)
+            .map(|(x, r)| x - r)
+            .collect();
+        let mut d: Vec<Vec3> =
+            c.x.iter()
+                .zip(&model.mesh.nodes)
+                .map(|(d, r)| d - r)
+                .collect();
+        rk.map.solve(&displacement, &mut d).map_err(failed)?;
+        for ((cx, r), d) in c.x.iter_mut().zip(&model.mesh.nodes).zip(&d) {
+            *cx = r + d;
+        }
+        c.iterations[0] = rk.map.solve(&self.v, &mut c.v).map_err(failed)?;
+        Ok(())
+    }
+
     /// The history values of point i.
     pub fn history_of(&self, model: &Model, i: usize) -> &[f64] {
         let s = model.history_stride;
@@ -490,13 +632,13 @@ impl State {
 }
 
 /// Σ f(i) for i in 0..n, in fixed chunks added in order (deterministic for any thread count).
-pub fn fixed_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+pub fn fixed_sum<T: Send + std::iter::Sum<T>>(n: usize, f: impl Fn(usize) -> T + Sync) -> T {
     const CHUNK: usize = 4096;
-    let partial: Vec<f64> = (0..n.div_ceil(CHUNK))
+    let partial: Vec<T> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum())
         .collect();
-    partial.iter().sum()
+    partial.into_iter().sum()
 }
 
 /// Advances the state by one step (see the module docs).
@@ -542,6 +684,19 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
         .par_iter_mut()
         .zip(state.v.par_iter())
         .for_each(|(x, v)| *x += dt * v);
+    if let (Some(rk), Some(c)) = (&model.rk, &mut state.coefficients) {
+        c.iterations[0] = rk
+            .map
+            .solve(&state.v, &mut c.v)
+            .map_err(|error| Failure::Transform {
+                time: state.time + dt,
+                error,
+            })?;
+        c.total_iterations += c.iterations[0] as u64;
+        c.x.par_iter_mut()
+            .zip(c.v.par_iter())
+            .for_each(|(x, v)| *x += dt * v);
+    }
     state.time += dt;
     state.step += 1;
     compute_forces(model, state, dt)?;
@@ -592,8 +747,10 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
     let ni = &model.integration;
     let alpha = model.controls.stabilization;
     let (c_l, c_q) = (model.controls.bulk_linear, model.controls.bulk_quadratic);
-    let x = &state.x;
-    let v = &state.v;
+    let (x, v) = match &state.coefficients {
+        Some(c) => (&c.x, &c.v),
+        None => (&state.x, &state.v),
+    };
     let time = state.time;
     let mut subcell_slices = split_by_offsets(&mut state.subcell_tensor, &ni.subcell_offsets);
     let mut subcell_stress_slices =
@@ -726,17 +883,40 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
     if !model.conditions.pressures.is_empty() {
         state.external.iter_mut().for_each(|f| *f = Vec3::zeros());
         for p in &model.conditions.pressures {
-            p.add_forces(x, time, &mut state.external);
+            p.add_forces(&state.x, time, &mut state.external);
         }
     }
     let points = &state.points;
     let subcell_tensor = &state.subcell_tensor;
+    let internal = |j: usize| {
+        ni.points.gather(j, |row| points[row].tensor)
+            + ni.subcells.gather(j, |row| subcell_tensor[row])
+    };
     let external = &state.external;
-    state.force.par_iter_mut().enumerate().for_each(|(j, f)| {
-        let internal = ni.points.gather(j, |row| points[row].tensor)
-            + ni.subcells.gather(j, |row| subcell_tensor[row]);
-        *f = external[j] - internal;
-    });
+    match (&model.rk, &mut state.coefficients) {
+        (Some(rk), Some(c)) => {
+            let coefficient_force: Vec<Vec3> = (0..state.force.len())
+                .into_par_iter()
+                .map(internal)
+                .collect();
+            c.iterations[1] = rk
+                .map
+                .solve_transposed(&coefficient_force, &mut c.nodal_internal)
+                .map_err(|error| Failure::Transform { time, error })?;
+            c.total_iterations += c.iterations[1] as u64;
+            let nodal = &c.nodal_internal;
+            state
+                .force
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(j, f)| *f = external[j] - nodal[j]);
+        }
+        _ => state
+            .force
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(j, f)| *f = external[j] - internal(j)),
+    }
     if let Some(node) = state
         .force
         .par_iter()
@@ -785,12 +965,14 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, usize), Fa
                 .iter()
                 .map(|&i| state.points[i].trace_d)
                 .fold(0.0, f64::min);
+            let coupling = hex.iter().map(|&i| state.coupling[i]).fold(0.0, f64::max);
+            let factor = 1.0 - (1.0 - RK_TIME_STEP_FACTOR) * coupling;
             let q = if trace_d < 0.0 {
                 c_l * c - c_q * length * trace_d
             } else {
                 0.0
             };
-            (length / (q + (q * q + c * c).sqrt()), e, volume)
+            (factor * length / (q + (q * q + c * c).sqrt()), e, volume)
         })
         .reduce(
             || (f64::INFINITY, usize::MAX, 0.0),

@@ -106,7 +106,7 @@ fn a_bad_override_is_validated_like_the_file() {
 
 #[test]
 fn methods_not_yet_built_are_refused_with_a_reason() {
-    let (code, _, err) = kcview(&["check", "taylor-bar", "--set", "method=\"rk\""]);
+    let (code, _, err) = kcview(&["check", "taylor-bar", "--set", "method=\"coupled\""]);
     assert_clean_failure(code, &err);
     assert!(
         err.contains("method") && err.contains("not implemented yet"),

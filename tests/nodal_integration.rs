@@ -19,6 +19,7 @@ fn after_linear_field(model: &kcview::solver::Model, a: Mat3) -> kcview::solver:
         state.x[i] += u;
         state.v[i] = u;
     }
+    state.sync_coefficients(model).unwrap();
     kcview::solver::compute_forces(model, &mut state, 1.0).unwrap();
     state
 }
@@ -71,6 +72,34 @@ fn patch_test_constant_strain() {
     }
 }
 
+/// The internal force of a linear field, and the uniform first Piola–Kirchhoff stress it
+/// carries: forces on the unknowns the stencils act on (nodal values for FE points, RK
+/// coefficients f_d = Λᵀ f_u for RK points).
+fn linear_field_forces(model: &kcview::solver::Model) -> (Vec<Vec3>, Mat3) {
+    let state = after_linear_field(model, small_gradient());
+    let f = state.points[0].def_grad;
+    let piola = f.determinant() * state.stress[0] * f.try_inverse().unwrap().transpose();
+    let nodal: Vec<Vec3> = state.force.iter().map(|f| -f).collect();
+    let forces = match &model.rk {
+        Some(rk) => {
+            let mut coefficient = vec![Vec3::zeros(); nodal.len()];
+            rk.map.apply_transposed(&nodal, &mut coefficient);
+            coefficient
+        }
+        None => nodal,
+    };
+    (forces, piola)
+}
+
+/// Each of `internal` equals `boundary` to 1e-10 of the largest.
+fn assert_galerkin(internal: &[Vec3], boundary: &[Vec3], label: &str) {
+    let scale = boundary.iter().map(|b| b.norm()).fold(0.0, f64::max);
+    for i in 0..internal.len() {
+        let err = (internal[i] - boundary[i]).norm() / scale;
+        assert!(err < 1e-10, "{label}: node {i}: error {err:e}");
+    }
+}
+
 /// Galerkin patch test: for a linear field the internal force at every node equals the
 /// boundary integral ∮ N_J P n dA of the (uniform) first Piola–Kirchhoff stress, to 1e-10 of
 /// the largest nodal force. Direct nodal derivatives fail this; smoothed ones must not.
@@ -78,9 +107,7 @@ fn patch_test_constant_strain() {
 fn galerkin_patch_test() {
     for distortion in [0.0, 0.15] {
         let model = elastic_model(block(5, distortion, 11), Controls::default().stabilization);
-        let state = after_linear_field(&model, small_gradient());
-        let f = state.points[0].def_grad;
-        let piola = f.determinant() * state.stress[0] * f.try_inverse().unwrap().transpose();
+        let (internal, piola) = linear_field_forces(&model);
         let mut boundary = vec![Vec3::zeros(); model.points()];
         let g = 1.0 / 3f64.sqrt();
         for face in model.mesh.boundary_faces() {
@@ -102,15 +129,7 @@ fn galerkin_patch_test() {
                 }
             }
         }
-        let scale = boundary.iter().map(|b| b.norm()).fold(0.0, f64::max);
-        for i in 0..model.points() {
-            let internal = -state.force[i];
-            let err = (internal - boundary[i]).norm() / scale;
-            assert!(
-                err < 1e-10,
-                "distortion {distortion}: node {i}: error {err:e}"
-            );
-        }
+        assert_galerkin(&internal, &boundary, &format!("distortion {distortion}"));
     }
 }
 
@@ -125,65 +144,70 @@ fn free_block_has_six_zero_modes() {
     }
 }
 
-/// No spurious low-energy modes (DESIGN §2.7): the lowest ten non-rigid frequencies of a free
-/// 4 × 4 × 4-node block lie within 15 % of those of 2 × 2 × 2-Gauss FE on the same nodes and
-/// lumped masses, and each of those modes has a reference shape: its Rayleigh quotient under
-/// the reference stiffness gives a frequency no more than 15 % above the top of the
-/// reference's lowest-ten band. A spurious (hourglass-like) mode is one the reference finds
-/// far stiffer than that. Counting zero eigenvalues alone misses unstabilized nodal
-/// integration, which passes that count and still has such soft modes.
+/// No spurious low-energy modes (DESIGN §2.7) of `model`, a free 4 × 4 × 4-node block: its
+/// lowest ten non-rigid frequencies (stiffness on nodal values, lumped nodal masses) lie
+/// within 15 % of those of 2 × 2 × 2-Gauss FE on the same nodes and masses, and each of those
+/// modes has a reference shape: its Rayleigh quotient under the reference stiffness gives a
+/// frequency no more than 15 % above the top of the reference's lowest-ten band. A spurious
+/// (hourglass-like) mode is one the reference finds far stiffer than that. Counting zero
+/// eigenvalues alone misses unstabilized nodal integration, which passes that count and still
+/// has such soft modes. Returns the frequency ratios.
+fn assert_no_spurious_modes(model: &kcview::solver::Model, label: &str) -> Vec<f64> {
+    let band = 6..16;
+    let (values, vectors) = modes(&stiffness(model), &model.mass);
+    let reference = gauss_stiffness(&model.mesh, &ELASTIC);
+    let (ref_values, _) = modes(&reference, &model.mass);
+    let band_top = ref_values[band.end - 1].sqrt();
+    let mut ratios = Vec::new();
+    for m in band {
+        let omega = values[m].sqrt();
+        let omega_ref = ref_values[m].sqrt();
+        let ratio = omega / omega_ref;
+        let phi = vectors.column(m);
+        let mass_norm: f64 = (0..phi.len())
+            .map(|r| phi[r] * phi[r] * model.mass[r / 3])
+            .sum();
+        let rayleigh = (phi.transpose() * &reference * phi)[(0, 0)] / mass_norm;
+        let shape_ratio = rayleigh.sqrt() / band_top;
+        println!(
+            "{label} mode {m}: ω/ω_ref = {ratio:.3}, reference-stiffness frequency / band top = {shape_ratio:.3}"
+        );
+        assert!(
+            (ratio - 1.0).abs() < 0.15,
+            "{label}: mode {m}: ω/ω_ref = {ratio:.3}"
+        );
+        assert!(
+            shape_ratio < 1.15,
+            "{label}: mode {m}: {shape_ratio:.3} of the band top"
+        );
+        ratios.push(ratio);
+    }
+    ratios
+}
+
+/// FE points: no spurious low-energy modes, regular and distorted (see
+/// [`assert_no_spurious_modes`]).
 #[test]
 fn no_spurious_low_energy_modes() {
-    let band = 6..16;
     for distortion in [0.0, 0.15] {
         let model = elastic_model(block(4, distortion, 5), Controls::default().stabilization);
-        let (values, vectors) = modes(&stiffness(&model), &model.mass);
-        let reference = gauss_stiffness(&model.mesh, &ELASTIC);
-        let (ref_values, _) = modes(&reference, &model.mass);
-        let band_top = ref_values[band.end - 1].sqrt();
-        for m in band.clone() {
-            let omega = values[m].sqrt();
-            let omega_ref = ref_values[m].sqrt();
-            let ratio = omega / omega_ref;
-            let phi = vectors.column(m);
-            let mass_norm: f64 = (0..phi.len())
-                .map(|r| phi[r] * phi[r] * model.mass[r / 3])
-                .sum();
-            let rayleigh = (phi.transpose() * &reference * phi)[(0, 0)] / mass_norm;
-            let shape_ratio = rayleigh.sqrt() / band_top;
-            println!(
-                "distortion {distortion} mode {m}: ω/ω_ref = {ratio:.3}, reference-stiffness frequency / band top = {shape_ratio:.3}"
-            );
-            assert!(
-                (ratio - 1.0).abs() < 0.15,
-                "distortion {distortion}: mode {m}: ω/ω_ref = {ratio:.3}"
-            );
-            assert!(
-                shape_ratio < 1.15,
-                "distortion {distortion}: mode {m}: {shape_ratio:.3} of the band top"
-            );
-        }
+        assert_no_spurious_modes(&model, &format!("distortion {distortion}"));
     }
 }
 
-/// The elastic model of `block` with RK stencils of support c·h (h the mean length of a
-/// point's elements).
+/// The elastic model of `block` with every point an RK particle of normalized support c.
 fn rk_model(mesh: kcview::mesh::Mesh, c: f64) -> kcview::solver::Model {
-    let mut model = elastic_model(mesh, Controls::default().stabilization);
-    let support: Vec<f64> = model.point_length.iter().map(|l| c * l).collect();
-    model.integration = model
-        .integration
-        .with_rk_stencils(&model.mesh, &support)
-        .unwrap();
-    model
+    elastic_model(mesh, Controls::default().stabilization)
+        .into_rk(c)
+        .unwrap()
 }
 
-/// RK stencils in the solver: a linear displacement field gives the same deformation gradient
-/// at every point, a uniform stress and no stabilization stress (1e-10), for supports 1.5h and
-/// 2h, regular and distorted.
+/// RK points: a linear displacement field gives the same deformation gradient at every point,
+/// a uniform stress and no stabilization stress (1e-10), for the default support and 2,
+/// regular and distorted.
 #[test]
 fn rk_patch_test_constant_strain() {
-    for c in [1.5, 2.0] {
+    for c in [kcview::rk::DEFAULT_SUPPORT, 2.0] {
         for distortion in [0.0, 0.15] {
             let model = rk_model(block(5, distortion, 7), c);
             assert_constant_strain(&model, &format!("c {c}, distortion {distortion}"));
@@ -191,15 +215,47 @@ fn rk_patch_test_constant_strain() {
     }
 }
 
-/// A free 4 × 4 × 4-node block with RK stencils has exactly six zero-energy modes
-/// (|λ| < 1e-8 λ_max), the seventh clearly separated (> 1e-3 λ_max), for supports 1.5h and 2h,
-/// regular and distorted.
+/// RK Galerkin patch test: for a linear field the force on every RK coefficient equals
+/// P ∮ φ_J n dA to 1e-10 of the largest (the integration constraint that direct nodal RK
+/// derivatives break), regular and distorted.
+#[test]
+fn rk_galerkin_patch_test() {
+    for distortion in [0.0, 0.15] {
+        let model = rk_model(block(5, distortion, 11), kcview::rk::DEFAULT_SUPPORT);
+        let (internal, piola) = linear_field_forces(&model);
+        let support = &model.rk.as_ref().unwrap().support;
+        let boundary: Vec<Vec3> = kcview::rk::boundary_integrals(&model.mesh, support)
+            .unwrap()
+            .iter()
+            .map(|b| piola * b)
+            .collect();
+        assert_galerkin(&internal, &boundary, &format!("distortion {distortion}"));
+    }
+}
+
+/// A free 4 × 4 × 4-node RK block has exactly six zero-energy modes (|λ| < 1e-8 λ_max), the
+/// seventh clearly separated (> 1e-3 λ_max), for the default support and 2, regular and
+/// distorted.
 #[test]
 fn rk_free_block_has_six_zero_modes() {
-    for c in [1.5, 2.0] {
+    for c in [kcview::rk::DEFAULT_SUPPORT, 2.0] {
         for distortion in [0.0, 0.15] {
             let model = rk_model(block(4, distortion, 3), c);
             assert_six_zero_modes(&model, &format!("c {c}, distortion {distortion}"));
         }
+    }
+}
+
+/// RK points with mass lumped on nodal values: no spurious low-energy modes (see
+/// [`assert_no_spurious_modes`]) at the default support, regular and distorted. (At c = 2 the
+/// frequencies are within 16 % but the tenth mode's shape is 18 % above the reference band:
+/// one reason for the default; see [`kcview::rk`].)
+#[test]
+fn rk_no_spurious_low_energy_modes() {
+    let c = kcview::rk::DEFAULT_SUPPORT;
+    for distortion in [0.0, 0.15] {
+        let model = rk_model(block(4, distortion, 5), c);
+        let ratios = assert_no_spurious_modes(&model, &format!("c {c}, distortion {distortion}"));
+        println!("c {c}, distortion {distortion}: ω/ω_ref {ratios:.3?}");
     }
 }

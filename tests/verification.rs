@@ -13,13 +13,13 @@ use kcview::scenario;
 use kcview::solver::{self, State};
 use kcview::{Mat3, Vec3};
 
-/// An elastic bar (ν = 0, so exactly one-dimensional) strikes a rigid wall at v0 = 10 m/s.
-/// Analytic: the wave reaches the middle at L/(2 c0), the stress behind it is ρ c0 v0, the
-/// contact lasts 2L/c0, and the bar leaves at +v0 (c0 = √(E/ρ)). Each within 2 %; the energy
-/// balance error stays below 1 %.
-#[test]
-fn elastic_bar_on_rigid_wall() {
-    let loaded = scenario::load("elastic-bar", &[]).unwrap();
+/// The elastic bar (ν = 0, so exactly one-dimensional) strikes a rigid wall at v0 = 10 m/s,
+/// with `overrides`. Returns the ratios to the analytic values (c0 = √(E/ρ)) of the wave's
+/// arrival at the middle (L/(2 c0)), the stress plateau behind it (ρ c0 v0), the contact time
+/// (2L/c0) and the rebound velocity (+v0), and the energy balance error.
+fn elastic_bar(overrides: &[&str]) -> [f64; 5] {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let loaded = scenario::load("elastic-bar", &overrides).unwrap();
     let (model, mut state) = loaded.build().unwrap();
     // The analytic values follow from the scenario's own parameters.
     let elastic = *model.materials[0].elastic();
@@ -54,47 +54,63 @@ fn elastic_bar_on_rigid_wall() {
     });
     assert_eq!(outcome, Outcome::Completed);
     let arrival = arrival.expect("the wave reaches the middle");
-    let expected_arrival = 0.5 * length / c0;
-    assert!(
-        (arrival / expected_arrival - 1.0).abs() < 0.02,
-        "arrival {arrival:e} s vs {expected_arrival:e} s"
-    );
     let mean = window.iter().sum::<f64>() / window.len() as f64;
-    assert!(
-        (mean / plateau - 1.0).abs() < 0.02,
-        "plateau {mean:e} Pa vs ρc0v0 = {plateau:e} Pa"
-    );
     let release = release.expect("the bar touches the wall");
-    let contact = 2.0 * length / c0;
-    assert!(
-        (release / contact - 1.0).abs() < 0.02,
-        "contact time {release:e} s vs 2L/c0 = {contact:e} s"
-    );
     let momentum: f64 = (0..model.points())
         .map(|i| model.mass[i] * state.v[i].z)
         .sum();
     let mass: f64 = model.mass.iter().sum();
-    let rebound = momentum / mass;
-    assert!(
-        (rebound / v0 - 1.0).abs() < 0.02,
-        "rebound {rebound} m/s vs +{v0} m/s"
-    );
-    assert!(max_error < 0.01, "energy balance error {max_error:e}");
-    println!(
-        "elastic bar: arrival {:.4}, plateau {:.4}, contact {:.4}, rebound {:.4} (ratios to analytic); energy error {max_error:.2e}",
-        arrival / expected_arrival,
+    let ratios = [
+        arrival / (0.5 * length / c0),
         mean / plateau,
-        release / contact,
-        rebound / v0
+        release / (2.0 * length / c0),
+        momentum / mass / v0,
+        max_error,
+    ];
+    println!(
+        "elastic bar {overrides:?}: arrival {:.4}, plateau {:.4}, contact {:.4}, rebound {:.4} (ratios to analytic); energy error {max_error:.2e}",
+        ratios[0], ratios[1], ratios[2], ratios[3]
     );
+    ratios
 }
 
-/// Taylor bar (Kamoulakos): final length 21.4 mm ± 2 % and mushroom radius (largest radius,
-/// at the impact face) 7.0 mm ± 5 % at the default resolution; the peak effective plastic
-/// strain is reported (published 2.5–3.3).
+/// FE elastic bar: arrival, plateau, contact time and rebound each within 2 % of the analytic
+/// values; energy balance error below 1 %.
 #[test]
-fn taylor_bar_final_shape() {
-    let loaded = scenario::load("taylor-bar", &[]).unwrap();
+fn elastic_bar_on_rigid_wall() {
+    let [arrival, plateau, contact, rebound, error] = elastic_bar(&[]);
+    for (what, ratio) in [
+        ("arrival", arrival),
+        ("plateau", plateau),
+        ("contact time", contact),
+        ("rebound", rebound),
+    ] {
+        assert!((ratio - 1.0).abs() < 0.02, "{what}: {ratio} of analytic");
+    }
+    assert!(error < 0.01, "energy balance error {error:e}");
+}
+
+/// RK elastic bar: plateau and rebound within 3 % of the analytic values, energy balance error
+/// below 1 %; the arrival and the contact time within 3 % too.
+#[test]
+fn rk_elastic_bar_on_rigid_wall() {
+    let [arrival, plateau, contact, rebound, error] = elastic_bar(&["method=\"rk\""]);
+    for (what, ratio) in [
+        ("arrival", arrival),
+        ("plateau", plateau),
+        ("contact time", contact),
+        ("rebound", rebound),
+    ] {
+        assert!((ratio - 1.0).abs() < 0.03, "{what}: {ratio} of analytic");
+    }
+    assert!(error < 0.01, "energy balance error {error:e}");
+}
+
+/// Runs the Taylor bar (Kamoulakos) with `overrides`; returns the final length and the
+/// mushroom radius (largest radius, at the impact face) in m, and the energy balance error.
+fn taylor_bar(overrides: &[&str]) -> (f64, f64, f64) {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let loaded = scenario::load("taylor-bar", &overrides).unwrap();
     let (model, mut state) = loaded.build().unwrap();
     let initial_kinetic = state.energies(&model).kinetic;
     assert!(
@@ -109,11 +125,19 @@ fn taylor_bar_final_shape() {
         .map(|i| state.variable(&model, i, "plastic_strain").unwrap())
         .fold(0.0, f64::max);
     println!(
-        "taylor bar: final length {:.3} mm, mushroom radius {:.3} mm, peak plastic strain {peak:.3}, steps {}, energy error {max_error:.2e}",
+        "taylor bar {overrides:?}: final length {:.3} mm, mushroom radius {:.3} mm, peak plastic strain {peak:.3}, steps {}, energy error {max_error:.2e}",
         length * 1e3,
         radius * 1e3,
         state.step
     );
+    (length, radius, max_error)
+}
+
+/// FE Taylor bar: final length 21.4 mm ± 2 % and mushroom radius 7.0 mm ± 5 % at the
+/// default resolution (published 21.26–21.66 mm, 6.9–7.2 mm); energy balance error below 1 %.
+#[test]
+fn taylor_bar_final_shape() {
+    let (length, radius, error) = taylor_bar(&[]);
     assert!(
         (length / 21.4e-3 - 1.0).abs() < 0.02,
         "final length {} mm",
@@ -124,7 +148,31 @@ fn taylor_bar_final_shape() {
         "mushroom radius {} mm",
         radius * 1e3
     );
-    assert!(max_error < 0.01, "energy balance error {max_error:e}");
+    assert!(error < 0.01, "energy balance error {error:e}");
+}
+
+/// RK Taylor bar: final length 21.4 mm ± 3 % and mushroom radius 7.0 mm ± 6 %, energy
+/// balance error below 1 %, on 8 × 80 divisions (a fifth of the default's cost; the radius
+/// grows with resolution, 6.85 mm here and 6.93 mm at the default 10 × 100, so the coarser
+/// mesh is the harder check).
+#[test]
+fn rk_taylor_bar_final_shape() {
+    let (length, radius, error) = taylor_bar(&[
+        "method=\"rk\"",
+        "mesh.radial_divisions=8",
+        "mesh.axial_divisions=80",
+    ]);
+    assert!(
+        (length / 21.4e-3 - 1.0).abs() < 0.03,
+        "final length {} mm",
+        length * 1e3
+    );
+    assert!(
+        (radius / 7.0e-3 - 1.0).abs() < 0.06,
+        "mushroom radius {} mm",
+        radius * 1e3
+    );
+    assert!(error < 0.01, "energy balance error {error:e}");
 }
 
 /// Objectivity: a block carrying a uniform stress σ₀ turned rigidly by 90° about a skew axis
@@ -171,14 +219,15 @@ fn rigid_rotation_creates_no_stress() {
     );
 }
 
-/// Determinism: the Taylor bar (4,896 points, so the fixed-chunk sums split, 10 µs) gives
-/// bit-identical positions, velocities, stresses, histories and energies on 1, 2 and 3 threads.
-#[test]
-fn one_two_and_three_threads_are_bit_identical() {
+/// The Taylor bar with `method` (4,896 points, so the fixed-chunk sums split, 10 µs) gives
+/// bit-identical positions, velocities, RK coefficients, stresses, histories and energies on
+/// 1 thread and on each of `threads`.
+fn assert_thread_independent(method: &str, threads: &[usize]) {
     let overrides = [
         "end_time=10e-6",
         "mesh.radial_divisions=10",
         "mesh.axial_divisions=50",
+        &format!("method=\"{method}\""),
     ]
     .map(String::from);
     let loaded = scenario::load("taylor-bar", &overrides).unwrap();
@@ -210,7 +259,7 @@ fn one_two_and_three_threads_are_bit_identical() {
     };
     let (a, ea) = run(1);
     assert!(a.step > 100);
-    for threads in [2, 3] {
+    for &threads in threads {
         let (b, eb) = run(threads);
         assert_eq!(
             (a.step, a.time.to_bits()),
@@ -219,6 +268,16 @@ fn one_two_and_three_threads_are_bit_identical() {
         );
         assert_eq!(bits(&a.x), bits(&b.x), "{threads} threads: positions");
         assert_eq!(bits(&a.v), bits(&b.v), "{threads} threads: velocities");
+        let coefficients = |s: &State| {
+            s.coefficients
+                .as_ref()
+                .map(|c| (bits(&c.x), bits(&c.v), c.iterations))
+        };
+        assert_eq!(
+            coefficients(&a),
+            coefficients(&b),
+            "{threads} threads: RK coefficients"
+        );
         assert_eq!(
             sbits(&a.stress),
             sbits(&b.stress),
@@ -238,19 +297,33 @@ fn one_two_and_three_threads_are_bit_identical() {
     }
 }
 
+/// Determinism of FE points: 1, 2 and 3 threads are bit-identical.
+#[test]
+fn one_two_and_three_threads_are_bit_identical() {
+    assert_thread_independent("fe", &[2, 3]);
+}
+
+/// Determinism of RK points (neighbour lists, stencils and the nodal-value solves included):
+/// 1 and 2 threads are bit-identical.
+#[test]
+fn rk_one_and_two_threads_are_bit_identical() {
+    assert_thread_independent("rk", &[2]);
+}
+
 /// Free elastic vibration (DESIGN §2.7): a free block set vibrating in its lowest axial mode
 /// with 1 % random velocity noise on top keeps its total energy (kinetic + internal +
 /// stabilization + viscous) to 0.5 % over 20 periods, and the noise does not grow: the
-/// kinetic energy never exceeds the initial total energy by more than that 0.5 %.
-#[test]
-fn free_vibration_keeps_energy_and_noise_does_not_grow() {
+/// kinetic energy never exceeds the initial total energy by more than that 0.5 %. For
+/// `method`.
+fn free_vibration(method: &str) {
     // Lowest axial mode of a free bar: u ∝ cos(π z / L), period 2L/c0, resolved by about 100
     // steps (leapfrog's energy oscillates by ~(ω Δt)²/8, here 0.05 %).
     let e = common::ELASTIC;
     let (length, c0) = (0.2, f64::sqrt(e.youngs_modulus / e.density));
     let period = 2.0 * length / c0;
     let text = common::steel_block(20.0 * period, [0.02, 0.02, length], [2, 2, 40]);
-    let loaded = scenario::parse(&text, "free vibration", "vibration", &[]).unwrap();
+    let overrides = [format!("method=\"{method}\"")];
+    let loaded = scenario::parse(&text, "free vibration", "vibration", &overrides).unwrap();
     let (model, _) = loaded.build().unwrap();
     let mut noise = common::Noise::new(17);
     let velocity: Vec<Vec3> = model
@@ -270,7 +343,7 @@ fn free_vibration_keeps_energy_and_noise_does_not_grow() {
     });
     assert_eq!(outcome, Outcome::Completed);
     println!(
-        "free vibration: {} steps, energy error {error:.2e}, max kinetic / initial total {:.4}",
+        "free vibration, {method}: {} steps, energy error {error:.2e}, max kinetic / initial total {:.4}",
         state.step,
         max_kinetic / initial
     );
@@ -279,6 +352,19 @@ fn free_vibration_keeps_energy_and_noise_does_not_grow() {
         max_kinetic < 1.005 * initial,
         "kinetic {max_kinetic} J vs initial total {initial} J"
     );
+}
+
+/// FE points: free vibration (see [`free_vibration`]).
+#[test]
+fn free_vibration_keeps_energy_and_noise_does_not_grow() {
+    free_vibration("fe");
+}
+
+/// RK points: free vibration (see [`free_vibration`]); the classic nodal-integration
+/// instability would show as growing noise.
+#[test]
+fn rk_free_vibration_keeps_energy_and_noise_does_not_grow() {
+    free_vibration("rk");
 }
 
 /// Johnson–Cook copper (Johnson & Cook 1983, DESIGN §3.1) in the Taylor bar: the run keeps

@@ -68,6 +68,9 @@ enum Command {
         /// Runs per thread count.
         #[arg(long, default_value_t = 3)]
         repeat: usize,
+        /// Methods to compare (default: the scenario's).
+        #[arg(long, value_delimiter = ',')]
+        methods: Vec<Method>,
         /// Overrides, as for `scenario`.
         #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
         overrides: Vec<String>,
@@ -98,38 +101,62 @@ fn main() -> ExitCode {
             name,
             threads,
             repeat,
+            methods,
             overrides,
         } => {
             if threads.contains(&0) || repeat == 0 {
                 return fail("--threads and --repeat must be at least 1");
             }
-            let loaded = match scenario::load(&name, &overrides) {
-                Ok(l) => l,
-                Err(e) => return fail(&e.to_string()),
+            let methods: Vec<Option<Method>> = if methods.is_empty() {
+                vec![None]
+            } else {
+                methods.into_iter().map(Some).collect()
             };
-            match run::bench(&loaded, &threads, repeat) {
-                Ok(results) => {
-                    println!(
-                        "{} ({}): step loop only, no recording",
-                        loaded.name, loaded.source
-                    );
-                    for r in &results {
-                        let samples: Vec<String> =
-                            r.samples.iter().map(|s| format!("{s:.3}")).collect();
-                        println!(
-                            "  {} thread{}: median {:.3} µs per node-cycle ({} points × {} steps; runs: {})",
-                            r.threads,
-                            if r.threads == 1 { " " } else { "s" },
-                            r.median(),
-                            r.points,
-                            r.steps,
-                            samples.join(", ")
-                        );
-                    }
-                    ExitCode::SUCCESS
+            let mut first: Option<Vec<run::BenchResult>> = None;
+            for method in methods {
+                let mut overrides = overrides.clone();
+                if let Some(m) = method {
+                    overrides.push(format!("method=\"{}\"", m.name()));
                 }
-                Err(e) => fail(&e.to_string()),
+                let loaded = match scenario::load(&name, &overrides) {
+                    Ok(l) => l,
+                    Err(e) => return fail(&e.to_string()),
+                };
+                let results = match run::bench(&loaded, &threads, repeat) {
+                    Ok(r) => r,
+                    Err(e) => return fail(&e.to_string()),
+                };
+                println!(
+                    "{} ({}), method {}: step loop only, no recording",
+                    loaded.name,
+                    loaded.source,
+                    loaded.scenario.method.name()
+                );
+                for (k, r) in results.iter().enumerate() {
+                    let samples: Vec<String> =
+                        r.samples.iter().map(|s| format!("{s:.3}")).collect();
+                    let ratio = first
+                        .as_ref()
+                        .map(|f| format!("; {:.2}× the first method", r.median() / f[k].median()))
+                        .unwrap_or_default();
+                    println!(
+                        "  {} thread{}: median {:.3} µs per node-cycle ({} points × {} steps; runs: {}){ratio}",
+                        r.threads,
+                        if r.threads == 1 { " " } else { "s" },
+                        r.median(),
+                        r.points,
+                        r.steps,
+                        samples.join(", ")
+                    );
+                    println!(
+                        "    model build (stencils, RK map) {:.3} s median; {:.0} bytes per node in the model's and state's arrays",
+                        r.median_build(),
+                        r.bytes_per_node
+                    );
+                }
+                first.get_or_insert(results);
             }
+            ExitCode::SUCCESS
         }
         Command::Check { name, overrides } => match scenario::load(&name, &overrides) {
             Ok(loaded) => match loaded.build() {

@@ -101,6 +101,7 @@ pub fn internal_force(model: &Model, u: &[Vec3]) -> Vec<Vec3> {
         state.x[i] = model.mesh.nodes[i] + u[i];
         state.v[i] = u[i] / dt;
     }
+    state.sync_coefficients(model).expect("coefficients");
     solver::compute_forces(model, &mut state, dt).expect("forces");
     state.force.iter().map(|f| -f).collect()
 }

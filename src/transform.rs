@@ -1,0 +1,403 @@
+//! The map between RK coefficients and nodal values (the "full transformation method").
+//!
+//! RK shape functions are not interpolating: the motion at node I is u_I = Σ_J Λ_IJ d_J with
+//! Λ_IJ = φ_J(X_I) (fixed in time: the kernel is Lagrangian), d the RK coefficients. Stencils
+//! act on coefficients (F_I = Σ_J d_J ⊗ g_IJ) and give coefficient forces f_d = Σ_I V_I P_I g_IJ.
+//! The mass is lumped on nodal values (mass lumped on coefficients gives wrong low
+//! frequencies, DESIGN §2.1 lesson 3), so the explicit update runs on nodal values:
+//!
+//! M ü = f_u,   f_u = Λ⁻ᵀ f_d   (the same power: f_d · ḋ = f_u · u̇),   ḋ = Λ⁻¹ u̇.
+//!
+//! Essential conditions, walls and the kinetic energy act on nodal values, where they are
+//! exact; the recording shows nodal positions. Each step solves Λᵀ f_u = f_d and Λ ḋ = u̇.
+//!
+//! # Solver
+//!
+//! Λ is sparse (a row per node, its kernel neighbours), not symmetric near boundaries, and
+//! close to the identity: its diagonal φ_I(X_I) carries most of each row (0.69 of it at
+//! c = 1.5 on a regular lattice). BiCGSTAB (van der Vorst, SIAM J. Sci. Stat. Comput. 13
+//! (1992) 631–644) with a Jacobi preconditioner, started from the previous step's solution,
+//! converges in a few iterations. The three components are solved at once with their own
+//! scalars. The tolerance is ‖r‖∞ ≤ 1e-12 ‖b‖∞: far below what the energy balance or the
+//! momentum balance can see. Every reduction is a fixed-chunk sum, so the iterates, and the
+//! number of iterations, are the same for any number of threads.
+
+use rayon::prelude::*;
+
+use crate::Vec3;
+
+/// Relative residual ‖r‖∞ / ‖b‖∞ at which a solve stops.
+pub const TOLERANCE: f64 = 1e-12;
+
+/// Iterations after which a solve gives up.
+pub const MAX_ITERATIONS: usize = 200;
+
+/// A solve with Λ or Λᵀ did not reach the tolerance.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("RK nodal-value solve did not converge in {iterations} iterations (relative residual {residual:.2e}, largest at node {node})")]
+pub struct NotConverged {
+    /// Iterations taken.
+    pub iterations: usize,
+    /// ‖r‖∞ / ‖b‖∞ at the end.
+    pub residual: f64,
+    /// The node with the largest residual.
+    pub node: usize,
+}
+
+/// A sparse matrix in CSR form acting on vector fields.
+#[derive(Clone, Debug, Default)]
+struct Csr {
+    offsets: Vec<usize>,
+    columns: Vec<u32>,
+    values: Vec<f64>,
+}
+
+impl Csr {
+    fn from_rows(rows: &[Vec<(usize, f64)>]) -> Csr {
+        let mut csr = Csr {
+            offsets: vec![0],
+            ..Csr::default()
+        };
+        for row in rows {
+            for &(j, v) in row {
+                csr.columns.push(j as u32);
+                csr.values.push(v);
+            }
+            csr.offsets.push(csr.columns.len());
+        }
+        csr
+    }
+
+    fn transpose(&self, columns: usize) -> Csr {
+        let mut rows = vec![Vec::new(); columns];
+        for i in 0..self.offsets.len() - 1 {
+            for e in self.offsets[i]..self.offsets[i + 1] {
+                rows[self.columns[e] as usize].push((i, self.values[e]));
+            }
+        }
+        Csr::from_rows(&rows)
+    }
+
+    /// out = A x.
+    fn multiply(&self, x: &[Vec3], out: &mut [Vec3]) {
+        out.par_iter_mut().enumerate().for_each(|(i, o)| {
+            let mut sum = Vec3::zeros();
+            for e in self.offsets[i]..self.offsets[i + 1] {
+                sum += x[self.columns[e] as usize] * self.values[e];
+            }
+            *o = sum;
+        });
+    }
+
+    fn bytes(&self) -> usize {
+        self.offsets.len() * 8 + self.columns.len() * 4 + self.values.len() * 8
+    }
+}
+
+/// Λ and Λᵀ with the Jacobi preconditioner.
+#[derive(Clone, Debug)]
+pub struct NodalMap {
+    lambda: Csr,
+    lambda_t: Csr,
+    inverse_diagonal: Vec<f64>,
+}
+
+impl NodalMap {
+    /// The map of the rows Λ_I = [(J, φ_J(X_I))] (see [`crate::rk::nodal_values`]).
+    pub fn new(rows: &[Vec<(usize, f64)>]) -> NodalMap {
+        let lambda = Csr::from_rows(rows);
+        let lambda_t = lambda.transpose(rows.len());
+        let inverse_diagonal = rows
+            .iter()
+            .enumerate()
+            .map(|(i, row)| {
+                let d = row.iter().find(|(j, _)| *j == i).map_or(0.0, |e| e.1);
+                if d != 0.0 {
+                    1.0 / d
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        NodalMap {
+            lambda,
+            lambda_t,
+            inverse_diagonal,
+        }
+    }
+
+    /// Number of non-zero entries of each row (the RK neighbours of each node).
+    pub fn row_lengths(&self) -> Vec<u32> {
+        self.lambda
+            .offsets
+            .windows(2)
+            .map(|w| (w[1] - w[0]) as u32)
+            .collect()
+    }
+
+    /// Memory held (bytes).
+    pub fn bytes(&self) -> usize {
+        self.lambda.bytes() + self.lambda_t.bytes() + self.inverse_diagonal.len() * 8
+    }
+
+    /// u = Λ d.
+    pub fn apply(&self, d: &[Vec3], u: &mut [Vec3]) {
+        self.lambda.multiply(d, u);
+    }
+
+    /// f_d = Λᵀ f_u.
+    pub fn apply_transposed(&self, f_u: &[Vec3], f_d: &mut [Vec3]) {
+        self.lambda_t.multiply(f_u, f_d);
+    }
+
+    /// Solves Λ d = u for d, starting from the d given; returns the iterations taken.
+    pub fn solve(&self, u: &[Vec3], d: &mut [Vec3]) -> Result<usize, NotConverged> {
+        bicgstab(&self.lambda, &self.inverse_diagonal, u, d)
+    }
+
+    /// Solves Λᵀ f_u = f_d for f_u, starting from the f_u given; returns the iterations taken.
+    pub fn solve_transposed(&self, f_d: &[Vec3], f_u: &mut [Vec3]) -> Result<usize, NotConverged> {
+        bicgstab(&self.lambda_t, &self.inverse_diagonal, f_d, f_u)
+    }
+}
+
+/// Nodes per chunk of the fused passes; partial sums are taken per chunk and added in chunk
+/// order, so they do not depend on the number of threads.
+const CHUNK: usize = 1024;
+
+/// Component-wise largest |a| of a slice.
+fn max_abs(a: &[Vec3]) -> Vec3 {
+    a.iter().fold(Vec3::zeros(), |m, v| m.sup(&v.abs()))
+}
+
+/// Partials of one chunk, added in chunk order.
+fn ordered_sum<const K: usize>(partials: Vec<[Vec3; K]>) -> [Vec3; K] {
+    partials.into_iter().fold([Vec3::zeros(); K], |mut acc, p| {
+        for k in 0..K {
+            acc[k] += p[k];
+        }
+        acc
+    })
+}
+
+/// a / b component-wise, 0 where b is 0 (a converged component stays put).
+fn ratio(a: Vec3, b: Vec3) -> Vec3 {
+    Vec3::from_fn(|c, _| if b[c] != 0.0 { a[c] / b[c] } else { 0.0 })
+}
+
+/// out = A x over one chunk of rows starting at `first`.
+fn multiply_chunk(a: &Csr, x: &[Vec3], first: usize, out: &mut [Vec3]) {
+    for (k, o) in out.iter_mut().enumerate() {
+        let i = first + k;
+        let mut sum = Vec3::zeros();
+        for e in a.offsets[i]..a.offsets[i + 1] {
+            sum += x[a.columns[e] as usize] * a.values[e];
+        }
+        *o = sum;
+    }
+}
+
+/// Jacobi-preconditioned BiCGSTAB for A x = b on the three components at once, in five fused
+/// passes over the nodes per iteration.
+fn bicgstab(
+    a: &Csr,
+    inverse_diagonal: &[f64],
+    b: &[Vec3],
+    x: &mut [Vec3],
+) -> Result<usize, NotConverged> {
+    let n = b.len();
+    let scale = b
+        .par_chunks(CHUNK)
+        .map(max_abs)
+        .reduce(Vec3::zeros, |p, q| p.sup(&q))
+        .max();
+    if scale == 0.0 {
+        x.iter_mut().for_each(|v| *v = Vec3::zeros());
+        return Ok(0);
+    }
+    let limit = TOLERANCE * scale;
+    // r = b − A x, ρ = (r̂, r) with the shadow residual r̂ = r.
+    let mut r = vec![Vec3::zeros(); n];
+    let partials: Vec<[Vec3; 2]> = r
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(c, rc)| {
+            let first = c * CHUNK;
+            multiply_chunk(a, x, first, rc);
+            let mut rho = Vec3::zeros();
+            for (k, r) in rc.iter_mut().enumerate() {
+                *r = b[first + k] - *r;
+                rho += r.component_mul(r);
+            }
+            [rho, max_abs(rc)]
+        })
+        .collect();
+    let r_max = partials.iter().fold(Vec3::zeros(), |m, p| m.sup(&p[1]));
+    if r_max.max() <= limit {
+        return Ok(0);
+    }
+    let mut rho = ordered_sum(partials.into_iter().map(|p| [p[0]]).collect())[0];
+    let shadow = r.clone();
+    let mut p = vec![Vec3::zeros(); n];
+    let mut v = vec![Vec3::zeros(); n];
+    let mut y = vec![Vec3::zeros(); n];
+    let mut z = vec![Vec3::zeros(); n];
+    let mut t = vec![Vec3::zeros(); n];
+    let (mut rho_old, mut alpha, mut omega) =
+        (Vec3::repeat(1.0), Vec3::repeat(1.0), Vec3::repeat(1.0));
+    let mut residual = r_max.max();
+    let mut worst = 0;
+    for iteration in 1..=MAX_ITERATIONS {
+        // p = r + β (p − ω v), y = D⁻¹ p.
+        let beta = ratio(rho, rho_old).component_mul(&ratio(alpha, omega));
+        p.par_iter_mut()
+            .zip(&mut y)
+            .zip(&r)
+            .zip(&v)
+            .zip(inverse_diagonal)
+            .for_each(|((((p, y), r), v), d)| {
+                *p = r + beta.component_mul(&(*p - omega.component_mul(v)));
+                *y = *p * *d;
+            });
+        // v = A y, α = ρ / (r̂, v).
+        let partials: Vec<[Vec3; 1]> = v
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, vc)| {
+                let first = c * CHUNK;
+                multiply_chunk(a, &y, first, vc);
+                [vc.iter()
+                    .zip(&shadow[first..])
+                    .fold(Vec3::zeros(), |s, (v, h)| s + v.component_mul(h))]
+            })
+            .collect();
+        alpha = ratio(rho, ordered_sum(partials)[0]);
+        // x += α y, s = r − α v (kept in r), z = D⁻¹ s.
+        let s_max = x
+            .par_chunks_mut(CHUNK)
+            .zip(r.par_chunks_mut(CHUNK))
+            .zip(z.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, ((xc, rc), zc))| {
+                let first = c * CHUNK;
+                let mut m = Vec3::zeros();
+                for k in 0..xc.len() {
+                    let i = first + k;
+                    xc[k] += alpha.component_mul(&y[i]);
+                    rc[k] -= alpha.component_mul(&v[i]);
+                    zc[k] = rc[k] * inverse_diagonal[i];
+                    m = m.sup(&rc[k].abs());
+                }
+                m
+            })
+            .reduce(Vec3::zeros, |p, q| p.sup(&q));
+        if s_max.max() <= limit {
+            return Ok(iteration);
+        }
+        // t = A z, ω = (t, s) / (t, t).
+        let partials: Vec<[Vec3; 2]> = t
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, tc)| {
+                let first = c * CHUNK;
+                multiply_chunk(a, &z, first, tc);
+                let (mut ts, mut tt) = (Vec3::zeros(), Vec3::zeros());
+                for (k, t) in tc.iter().enumerate() {
+                    ts += t.component_mul(&r[first + k]);
+                    tt += t.component_mul(t);
+                }
+                [ts, tt]
+            })
+            .collect();
+        let [ts, tt] = ordered_sum(partials);
+        omega = ratio(ts, tt);
+        // x += ω z, r = s − ω t, the next ρ = (r̂, r).
+        let partials: Vec<([Vec3; 1], Vec3, usize)> = x
+            .par_chunks_mut(CHUNK)
+            .zip(r.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, (xc, rc))| {
+                let first = c * CHUNK;
+                let (mut rho, mut m, mut at) = (Vec3::zeros(), Vec3::zeros(), first);
+                for k in 0..xc.len() {
+                    let i = first + k;
+                    xc[k] += omega.component_mul(&z[i]);
+                    rc[k] -= omega.component_mul(&t[i]);
+                    rho += rc[k].component_mul(&shadow[i]);
+                    if rc[k].amax() > m.max() {
+                        at = i;
+                    }
+                    m = m.sup(&rc[k].abs());
+                }
+                ([rho], m, at)
+            })
+            .collect();
+        let (m, at) = partials.iter().fold((Vec3::zeros(), 0), |(m, at), p| {
+            if p.1.max() > m.max() {
+                (m.sup(&p.1), p.2)
+            } else {
+                (m.sup(&p.1), at)
+            }
+        });
+        residual = m.max();
+        worst = at;
+        if residual <= limit {
+            return Ok(iteration);
+        }
+        if !residual.is_finite() {
+            break;
+        }
+        rho_old = rho;
+        rho = ordered_sum(partials.into_iter().map(|p| p.0).collect())[0];
+    }
+    Err(NotConverged {
+        iterations: MAX_ITERATIONS,
+        residual: residual / scale,
+        node: worst,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Solves with Λ and Λᵀ of a distorted block's RK nodal values agree with the products
+    /// Λ d and Λᵀ f to the tolerance, from a cold start.
+    #[test]
+    fn solves_invert_the_map() {
+        let h = 0.01;
+        let mut mesh = crate::mesh::Mesh::block(Vec3::zeros(), Vec3::repeat(5.0 * h), [5, 5, 5]);
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut noise = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        };
+        for x in &mut mesh.nodes {
+            *x += Vec3::new(noise(), noise(), noise()) * (0.15 * h);
+        }
+        let support = crate::rk::supports(&mesh, crate::rk::DEFAULT_SUPPORT);
+        let rows = crate::rk::nodal_values(&mesh.nodes, &support).unwrap();
+        let map = NodalMap::new(&rows);
+        let n = mesh.nodes.len();
+        let d: Vec<Vec3> = (0..n)
+            .map(|_| Vec3::new(noise(), noise(), noise()))
+            .collect();
+        let mut u = vec![Vec3::zeros(); n];
+        map.apply(&d, &mut u);
+        let mut solved = vec![Vec3::zeros(); n];
+        let iterations = map.solve(&u, &mut solved).unwrap();
+        assert!(iterations > 0);
+        let err = (0..n)
+            .map(|i| (solved[i] - d[i]).norm())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-10, "Λ solve error {err:e}");
+        let mut f_d = vec![Vec3::zeros(); n];
+        map.apply_transposed(&d, &mut f_d);
+        let mut f_u = vec![Vec3::zeros(); n];
+        map.solve_transposed(&f_d, &mut f_u).unwrap();
+        let err = (0..n).map(|i| (f_u[i] - d[i]).norm()).fold(0.0, f64::max);
+        assert!(err < 1e-10, "Λᵀ solve error {err:e}");
+    }
+}
