@@ -1,4 +1,5 @@
-//! Stabilized nodal integration, shared by every kind of point (FE now, RK and coupled later).
+//! Stabilized nodal integration, shared by every kind of point (FE and RK; coupled points
+//! will blend the two stencils).
 //!
 //! Every node is an integration point I with the volume V_I of its nodal domain (the union of
 //! the octants at I of the adjacent hexahedra) and a stencil of reference-gradient weights
@@ -51,6 +52,22 @@
 //! incremental form bounded by the flow stress keeps the sub-cell stress physical. α = 1 is the
 //! smallest factor that passes the spurious-mode test of a free elastic block (α = 0.5 gives a
 //! low mode of the wrong shape, α = 0.1 low modes 25 % too soft; `tests/nodal_integration.rs`).
+//!
+//! # RK points
+//!
+//! The same scheme with RK stencils ([`crate::rk::smoothed_stencils`]): the point stencil and
+//! each octant's stencil are the RK gradients smoothed over the nodal domain and over the
+//! octant by boundary integrals (SCNI, Chen et al. 2001, applied per octant), so each octant
+//! of an RK point has its own RK deformation gradient and the sub-domain stabilization above
+//! applies unchanged. The SCNI smoothing keeps the integration constraint (the Galerkin patch
+//! test, which direct nodal RK derivatives fail) and the octants control the modes that nodal
+//! smoothing alone cannot see. Measured on a free 4 × 4 × 4-node RK block at c = 1.5 with
+//! mass on nodal values (lowest ten non-rigid frequencies over 2 × 2 × 2-Gauss FE's, regular /
+//! nodes moved by ±15 % of h): α = 0 (SCNI alone) 0.66–0.77 / 0.67–0.76, spurious; α = 0.5
+//! 0.81–0.90 / 0.82–0.89; α = 1 0.91–0.96 / 0.89–0.96. So RK points use α = 1 as FE points do.
+//! Stabilizing RK points with the FE octants of the nodal values instead would cost less (an
+//! RK octant stencil holds about 24 nodes, an FE one 8) but would tie the particles to the
+//! FE mesh, whose inversion is what converting to RK is meant to survive.
 //!
 //! Sub-cells are stored grouped by their owner point, so the sub-cells of point I are the
 //! contiguous range `subcell_offsets[I]..subcell_offsets[I + 1]`.

@@ -17,17 +17,24 @@
 //! ½ < z ≤ 1, 0 beyond. The kernel is truncated at the body's boundary (it sees only the
 //! body's nodes) and the moment matrix keeps linear reproduction there.
 //!
-//! # Supports: ellipsoidal, per axis
+//! # Supports: ellipsoids from the local spacing tensor
 //!
-//! z = |Y ⊘ a_J|, a_J = c·h_J with h_J the local nodal spacing along each axis
-//! ([`supports`]); for equal spacings this is the seed's z = |Y| / a. The seed's spherical
-//! support does not fit anisotropic meshes: the elastic bar's elements are 5 × 5 × 0.5 mm, and
-//! a sphere either takes in 15 elements along the bar (the spacing across) or leaves the
-//! cross-section without the neighbours a linear basis needs (the spacing along). This is
-//! LS-DYNA's per-direction dilation of EFG supports. The spacing of an edge at an angle counts
-//! its full length along each axis it spans; taking the adjacent elements' bounding boxes
-//! instead made the supports of the O-grid ring 40 % too large and raised the highest
-//! frequency of an RK quarter cylinder to 1.51 of FE's (1.20 with edges).
+//! z = √(Yᵀ A_J Y), A_J = (c² S_J²)⁻¹, S_J² the mean over the elements at node J of H Hᵀ, H the
+//! element's three edges at J ([`supports`]). On a lattice of spacings hᵢ this is the
+//! box-aligned ellipsoid of semi-axes c·hᵢ, and for equal spacings the seed's z = |Y| / a,
+//! a = c·h. Why not the seed's sphere or a box-aligned ellipsoid, by measurement:
+//!
+//! - the elastic bar's elements are 5 × 5 × 0.5 mm: a sphere either takes in 15 elements
+//!   along the bar (the spacing across) or leaves the cross-section without the neighbours a
+//!   linear basis needs (the spacing along);
+//! - the O-grid cylinder's ring is thin and turned by 45° at the diagonal (0.18 mm radially,
+//!   0.5 mm around, on the Taylor bar's 10 × 100 mesh). A box-aligned ellipsoid sized by the
+//!   longest edge there covers the radial neighbours at z ≈ 0.3, so Λ_IJ = φ_J(X_I) loses its
+//!   diagonal (row dominance −0.29) and the BiCGSTAB solves of [`crate::transform`] took 43
+//!   iterations from a cold start and 36 per solve in the run; the highest frequency of an
+//!   RK quarter cylinder was 1.20 (edge-sized box) to 1.51 (element bounding boxes) of FE's.
+//!   The turned ellipsoid gives dominance +0.07, 14 iterations cold, 12 per solve in the
+//!   run, and 1.18.
 //!
 //! # The normalized support c, by measurement
 //!
@@ -40,16 +47,25 @@
 //!
 //! | c | ω/ω_FE, lowest ten | shape | ω_max/ω_max,FE | entries per point / sub-cell |
 //! |---|---|---|---|---|
-//! | 1.25 | 0.81–0.98 / 0.90–0.97 | 1.19 / 1.06 | 1.01 / 1.02 | 16 / 16, 14 / 15 |
-//! | **1.5** | **0.91–0.96 / 0.88–0.94** | **1.13 / 1.07** | **1.02 / 1.08** | 16 / 22, 17 / 21 |
-//! | 1.75 | 0.88–0.94 / 0.84–0.91 | 1.04 / 1.04 | 1.12 / 1.19 | 34 / 32, 27 / 28 |
-//! | 2.0 | 0.84–0.92 / 0.81–0.89 | 1.18 / 1.10 | 1.24 / 1.33 | 34 / 36, 32 / 34 |
+//! | 1.25 | 0.81–0.98 / 0.91–0.98 | 1.19 / 1.16 | 1.01 / 1.02 | 16 / 16, 14 / 14 |
+//! | **1.5** | **0.91–0.96 / 0.89–0.96** | **1.13 / 1.09** | **1.02 / 1.06** | 16 / 19, 17 / 19 |
+//! | 1.75 | 0.88–0.94 / 0.85–0.93 | 1.04 / 1.06 | 1.12 / 1.18 | 34 / 30, 27 / 26 |
+//! | 2.0 | 0.84–0.92 / 0.82–0.90 | 1.18 / 1.08 | 1.24 / 1.33 | 34 / 35, 32 / 32 |
 //!
 //! c = 1.5 ([`DEFAULT_SUPPORT`]) is the only one that keeps every frequency within 15 % and
-//! every shape below 1.15, regular and distorted; it is also the smallest stencil with a
-//! well-conditioned moment matrix everywhere (at 1.25 the O-grid cylinder's ring has
-//! coplanar neighbourhoods) and keeps the highest frequency, hence the time step, closest to
-//! FE's. Larger supports are softer and cost more.
+//! every shape below 1.15, regular and distorted, and it keeps the highest frequency, hence the
+//! time step, closest to FE's. Larger supports are softer and cost more; at 1.25 the regular
+//! block's lowest modes are 19 % soft.
+//!
+//! # The Lagrangian kernel at large strain
+//!
+//! The kernel lives in the reference configuration, so the moment matrices never change and
+//! cannot become singular as the body deforms; what large strain can spoil is the quality of
+//! a reference-configuration approximation of a motion that has sheared it far. In the Taylor
+//! bar (10 × 100, strains near 300 % at the impact face) the RK run completes with the final
+//! length 21.56 mm, the footprint radius 6.93 mm, the peak ε̄ᵖ 2.96 (published 21.26–21.66,
+//! 6.9–7.2, 2.5–3.3) and an energy balance error of 2.2e-4; no re-basing of the reference
+//! configuration was needed there.
 //!
 //! A moment matrix that is singular or ill-conditioned (too few neighbours, e.g. a lone
 //! particle) is an error ([`IllConditioned`]) naming the point, its neighbour count and the
@@ -334,7 +350,7 @@ impl CellGrid {
     }
 }
 
-/// The kernel neighbours of every point of `positions` whose support semi-axes are `support`:
+/// The kernel neighbours of every point of `positions` whose supports are `support`:
 /// a grid with cells as large as the largest support, and the query "every J with
 /// φ_aJ(x − X_J) > 0".
 pub struct Neighbours<'a> {
@@ -456,38 +472,49 @@ pub fn smoothed_stencils(
     integration: &crate::integration::NodalIntegration,
     support: &[Support],
 ) -> Result<(StencilRows, StencilRows), IllConditioned> {
+    use rayon::prelude::*;
     let neighbours = Neighbours::new(&mesh.nodes, support);
-    let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
-    let mut point_rows = Vec::with_capacity(mesh.nodes.len());
-    let mut subcell_rows = Vec::with_capacity(integration.subcell_volume.len());
-    for (i, adjacent) in mesh.node_elements().iter().enumerate() {
-        let mut point: std::collections::BTreeMap<usize, Vec3> = Default::default();
-        for (slot, &(e, a)) in adjacent.iter().enumerate() {
-            let k = integration.subcell_offsets[i] + slot;
-            let hex = mesh.hexes[e].map(|n| mesh.nodes[n]);
-            let mut cell: std::collections::BTreeMap<usize, Vec3> = Default::default();
-            for fp in octant_face_points(&hex, a) {
-                neighbours.shape_functions(
-                    fp.position,
-                    support[i].reach,
-                    &mut near,
-                    &mut phi,
-                    &mut grad,
-                )?;
-                for (&j, &f) in near.iter().zip(&phi) {
-                    if f != 0.0 {
-                        *cell.entry(j).or_insert_with(Vec3::zeros) += fp.normal_area * f;
+    let adjacent = mesh.node_elements();
+    let per_point: Vec<(Vec<(usize, Vec3)>, StencilRows)> = adjacent
+        .par_iter()
+        .enumerate()
+        .map(|(i, adjacent)| {
+            let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+            let mut point: std::collections::BTreeMap<usize, Vec3> = Default::default();
+            let mut cells = Vec::with_capacity(adjacent.len());
+            for (slot, &(e, a)) in adjacent.iter().enumerate() {
+                let k = integration.subcell_offsets[i] + slot;
+                let hex = mesh.hexes[e].map(|n| mesh.nodes[n]);
+                let mut cell: std::collections::BTreeMap<usize, Vec3> = Default::default();
+                for fp in octant_face_points(&hex, a) {
+                    neighbours.shape_functions(
+                        fp.position,
+                        support[i].reach,
+                        &mut near,
+                        &mut phi,
+                        &mut grad,
+                    )?;
+                    for (&j, &f) in near.iter().zip(&phi) {
+                        if f != 0.0 {
+                            *cell.entry(j).or_insert_with(Vec3::zeros) += fp.normal_area * f;
+                        }
                     }
                 }
+                let vk = integration.subcell_volume[k];
+                for (&j, g) in &cell {
+                    *point.entry(j).or_insert_with(Vec3::zeros) += *g;
+                }
+                cells.push(cell.into_iter().map(|(j, g)| (j, g / vk)).collect());
             }
-            let vk = integration.subcell_volume[k];
-            for (&j, g) in &cell {
-                *point.entry(j).or_insert_with(Vec3::zeros) += *g;
-            }
-            subcell_rows.push(cell.into_iter().map(|(j, g)| (j, g / vk)).collect());
-        }
-        let vi = integration.volume[i];
-        point_rows.push(point.into_iter().map(|(j, g)| (j, g / vi)).collect());
+            let vi = integration.volume[i];
+            Ok((point.into_iter().map(|(j, g)| (j, g / vi)).collect(), cells))
+        })
+        .collect::<Result<_, IllConditioned>>()?;
+    let mut point_rows = Vec::with_capacity(mesh.nodes.len());
+    let mut subcell_rows = Vec::with_capacity(integration.subcell_volume.len());
+    for (point, cells) in per_point {
+        point_rows.push(point);
+        subcell_rows.extend(cells);
     }
     Ok((point_rows, subcell_rows))
 }
@@ -498,20 +525,22 @@ pub fn nodal_values(
     nodes: &[Vec3],
     support: &[Support],
 ) -> Result<Vec<Vec<(usize, f64)>>, IllConditioned> {
+    use rayon::prelude::*;
     let neighbours = Neighbours::new(nodes, support);
-    let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
-    let mut rows = Vec::with_capacity(nodes.len());
-    for (i, &x) in nodes.iter().enumerate() {
-        neighbours.shape_functions(x, support[i].reach, &mut near, &mut phi, &mut grad)?;
-        rows.push(
-            near.iter()
+    nodes
+        .par_iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+            neighbours.shape_functions(x, support[i].reach, &mut near, &mut phi, &mut grad)?;
+            Ok(near
+                .iter()
                 .zip(&phi)
                 .filter(|(_, &f)| f != 0.0)
                 .map(|(&j, &f)| (j, f))
-                .collect(),
-        );
-    }
-    Ok(rows)
+                .collect())
+        })
+        .collect()
 }
 
 /// ∮_∂Ω φ_J n dA for every node J, with the face points of [`octant_face_points`] on the

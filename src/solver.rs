@@ -31,12 +31,13 @@
 //! ([`RK_TIME_STEP_FACTOR`]; for an element whose nodes have coupling R, 1 − (1 − κ) max R).
 //! RK stiffness acts on nodal values through Λ⁻¹ ([`crate::transform`]), which raises the
 //! highest frequency above FE's on irregular meshes: ω_max(RK)/ω_max(FE) on the same nodes and
-//! masses is 1.02 on a regular 4³ block, 1.08 with nodes moved by ±15 % of h, and 1.20 on a
-//! quarter-cylinder O-grid (4 × 4 divisions), at c = 1.5. Measured with κ = 1: the RK elastic
-//! bar runs stable at s = 0.98 and inverts a point within 7 µs at s = 1.0; the RK Taylor bar
-//! (6 × 60, 30 µs) keeps its energy balance (2.7e-3) at s = 1.0 and loses it at 1.1 (4e-2).
-//! With κ = 0.9 and s = 0.9 an RK element runs at 0.81 of the formula: a margin of 17 % below
-//! the bar's limit, which also covers the cylinder's 1.20.
+//! masses is 1.02 on a regular 4³ block, 1.06 with nodes moved by ±15 % of h, and 1.18 on a
+//! quarter-cylinder O-grid (4 × 4 divisions), at c = 1.5. Measured with κ = 0.9 (the safety
+//! factor s raised past 1 in a test harness): the RK elastic bar runs stable at s = 1.05 and
+//! inverts an octant within 15 µs at s = 1.1, so its critical s·κ lies in 0.95–0.99; the RK
+//! Taylor bar (6 × 60, 30 µs) is stable to s = 1.3 and inverts at 1.4. The defaults
+//! (s = 0.9, κ = 0.9) run RK elements at 0.81 of the formula, a margin of 14 % or more below
+//! the bar's limit, which also covers the cylinder's 1.18.
 //!
 //! # Bulk viscosity
 //!

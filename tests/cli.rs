@@ -114,6 +114,27 @@ fn methods_not_yet_built_are_refused_with_a_reason() {
     );
 }
 
+/// Too small an RK support leaves moment matrices singular: a clean error naming the field,
+/// the point and the neighbour count, no NaN and no panic.
+#[test]
+fn ill_conditioned_rk_supports_are_a_clean_error() {
+    let (code, _, err) = kcview(&[
+        "check",
+        "taylor-bar",
+        "--set",
+        "method=\"rk\"",
+        "--set",
+        "solver.rk_support=1.0",
+    ]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains("solver.rk_support")
+            && err.contains("ill-conditioned")
+            && err.contains("neighbours"),
+        "{err}"
+    );
+}
+
 #[test]
 fn unknown_scenario_and_missing_file() {
     let (code, _, err) = kcview(&["check", "no-such-scenario"]);

@@ -11,12 +11,14 @@ use kcview::record;
 use kcview::run::{self, Outcome, RunOptions};
 use kcview::scenario;
 
-#[test]
-fn recording_holds_the_layout_the_frames_and_the_solver_values() {
+/// A short elastic-bar run with `method`, written, read back and compared with the solver's
+/// own final values; returns the last frame's fields.
+fn round_trip(method: &str) -> std::collections::BTreeMap<String, Vec<f32>> {
     let overrides = [
         "end_time=10e-6",
         "output.interval=1e-6",
         "mesh.divisions=[2,2,40]",
+        &format!("method=\"{method}\""),
     ]
     .map(String::from);
     let loaded = scenario::load("elastic-bar", &overrides).unwrap();
@@ -62,9 +64,9 @@ fn recording_holds_the_layout_the_frames_and_the_solver_values() {
     assert_eq!(outcome, Outcome::Completed);
     let last = back.frames.last().unwrap();
     assert_eq!(last.step as u64, state.step);
-    for field in ["pressure", "speed", "R"] {
+    for field in output::FIELDS {
         assert_eq!(
-            last.fields[field],
+            last.fields[*field],
             output::point_field(&model, &state, field),
             "field {field}"
         );
@@ -81,4 +83,22 @@ fn recording_holds_the_layout_the_frames_and_the_solver_values() {
     let (step, value) = kinetic[kinetic.len() - 1];
     assert_eq!(step as u64, state.step);
     assert_eq!(value, state.energies(&model).kinetic);
+    last.fields.clone()
+}
+
+#[test]
+fn recording_holds_the_layout_the_frames_and_the_solver_values() {
+    let fields = round_trip("fe");
+    assert!(fields["R"].iter().all(|&r| r == 0.0));
+    assert!(fields["rk_neighbours"].iter().all(|&n| n == 0.0));
+}
+
+/// An RK run records which points are RK (R = 1), each point's support radius and its RK
+/// neighbour count, equal to the solver's.
+#[test]
+fn rk_recording_marks_the_particles_with_their_supports() {
+    let fields = round_trip("rk");
+    assert!(fields["R"].iter().all(|&r| r == 1.0));
+    assert!(fields["support_radius"].iter().all(|&a| a > 0.0));
+    assert!(fields["rk_neighbours"].iter().all(|&n| n >= 4.0));
 }
