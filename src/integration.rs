@@ -1,5 +1,4 @@
-//! Stabilized nodal integration, shared by every kind of point (FE and RK; coupled points
-//! will blend the two stencils).
+//! Stabilized nodal integration, shared by every kind of point: FE, RK and coupled.
 //!
 //! Every node is an integration point I with the volume V_I of its nodal domain (the union of
 //! the octants at I of the adjacent hexahedra) and a stencil of reference-gradient weights
@@ -68,6 +67,18 @@
 //! Stabilizing RK points with the FE octants of the nodal values instead would cost less (an
 //! RK octant stencil holds about 24 nodes, an FE one 8) but would tie the particles to the
 //! FE mesh, whose inversion is what converting to RK is meant to survive.
+//!
+//! # Coupled points
+//!
+//! A point in a transition zone (0 < R < 1) uses the stencils of the coupled functions
+//! Φ_J = (1 − R) N_J + R φ_J, R(x) interpolated from the nodal R by the element's shape
+//! functions, smoothed over the nodal domain and the octants by the same boundary integrals.
+//! Φ reproduces linear fields for any R, and interior faces still cancel, so the patch test
+//! and the Galerkin patch test hold across the zone (`coupled_*` tests). Blending the FE and
+//! RK stencils point by point, g_IJ = (1 − R_I) g^FE_IJ + R_I g^RK_IJ, keeps linear
+//! consistency but drops the ∇R (φ_J − N_J) part of ∇Φ_J: across the tests' transition zone
+//! its Σ_I V_I g_IJ misses ∮ Φ_J n dA by 8.2e-3 of the largest, so it fails the Galerkin
+//! patch test.
 //!
 //! Sub-cells are stored grouped by their owner point, so the sub-cells of point I are the
 //! contiguous range `subcell_offsets[I]..subcell_offsets[I + 1]`.
@@ -294,14 +305,16 @@ impl NodalIntegration {
             + size_of_val(&self.subcell_owner[..])
     }
 
-    /// The same points, volumes and sub-cells with RK stencils in place of the FE ones
-    /// ([`crate::rk::smoothed_stencils`]); `support[J]` is node J's kernel support.
+    /// The same points, volumes and sub-cells with the stencils of the coupled functions
+    /// Φ_J = (1 − R) N_J + R φ_J in place of the FE ones ([`crate::rk::smoothed_stencils`];
+    /// R ≡ 1, pure RK, without a coupling field); `support[J]` is node J's kernel support.
     pub fn with_rk_stencils(
         &self,
         mesh: &Mesh,
         support: &[crate::rk::Support],
+        coupling: Option<&[f64]>,
     ) -> Result<NodalIntegration, crate::rk::IllConditioned> {
-        let (points, subcells) = crate::rk::smoothed_stencils(mesh, self, support)?;
+        let (points, subcells) = crate::rk::smoothed_stencils(mesh, self, support, coupling)?;
         let n = mesh.nodes.len();
         Ok(NodalIntegration {
             points: Stencils::from_rows(&points, n),

@@ -411,6 +411,8 @@ pub struct FacePoint {
     pub position: Vec3,
     /// n dA (m²).
     pub normal_area: Vec3,
+    /// The element's trilinear shape functions N_b at the point.
+    pub shape: [f64; 8],
 }
 
 /// The 6 × 4 Gauss points on the faces of octant `corner` of the hexahedron with nodes `x`.
@@ -426,6 +428,7 @@ pub fn octant_face_points(x: &[Vec3; 8], corner: usize) -> [FacePoint; 24] {
     let mut out = [FacePoint {
         position: Vec3::zeros(),
         normal_area: Vec3::zeros(),
+        shape: [0.0; 8],
     }; 24];
     let mut slot = 0;
     for axis in 0..3 {
@@ -448,6 +451,7 @@ pub fn octant_face_points(x: &[Vec3; 8], corner: usize) -> [FacePoint; 24] {
                 out[slot] = FacePoint {
                     position,
                     normal_area: cof * normal * 0.25,
+                    shape: n,
                 };
                 slot += 1;
             }
@@ -456,21 +460,54 @@ pub fn octant_face_points(x: &[Vec3; 8], corner: usize) -> [FacePoint; 24] {
     out
 }
 
-/// RK gradient stencils smoothed over the same nodal domains and octant sub-cells as FE
-/// points (SCNI-like strain smoothing, Chen et al., IJNME 50 (2001) 435–466):
+/// Calls `add(J, Φ_J(x))` for the coupled shape functions at face point `fp` of the element
+/// with nodes `hex`: Φ_J = (1 − R) N_J + R φ_J (DESIGN §2.4), R(x) = Σ_b N_b(x) R_b the
+/// element's interpolation of the nodal coupling field (R ≡ 1 without one). The RK functions
+/// are evaluated only where R(x) > 0; `scale` is their basis scaling.
+#[allow(clippy::too_many_arguments)]
+fn coupled_values(
+    neighbours: &Neighbours,
+    scale: Vec3,
+    hex: &[usize; 8],
+    fp: &FacePoint,
+    coupling: Option<&[f64]>,
+    scratch: &mut (Vec<usize>, Vec<f64>, Vec<Vec3>),
+    mut add: impl FnMut(usize, f64),
+) -> Result<(), IllConditioned> {
+    let r = coupling.map_or(1.0, |c| (0..8).map(|b| fp.shape[b] * c[hex[b]]).sum());
+    if r < 1.0 {
+        for b in 0..8 {
+            add(hex[b], (1.0 - r) * fp.shape[b]);
+        }
+    }
+    if r > 0.0 {
+        let (near, phi, grad) = scratch;
+        neighbours.shape_functions(fp.position, scale, near, phi, grad)?;
+        for (&j, &f) in near.iter().zip(phi.iter()) {
+            add(j, r * f);
+        }
+    }
+    Ok(())
+}
+
+/// Gradient stencils of the coupled functions Φ_J = (1 − R) N_J + R φ_J (the RK functions
+/// φ_J without a coupling field) smoothed over the same nodal domains and octant sub-cells as
+/// FE points (SCNI-like strain smoothing, Chen et al., IJNME 50 (2001) 435–466):
 ///
-/// g^k_J = (1/Vₖ) ∮_∂Ωₖ φ_J n dA,   g_IJ = (1/V_I) Σ_{k∈I} Vₖ g^k_J,
+/// g^k_J = (1/Vₖ) ∮_∂Ωₖ Φ_J n dA,   g_IJ = (1/V_I) Σ_{k∈I} Vₖ g^k_J,
 ///
-/// with the octant boundary integrals of [`octant_face_points`]. Because φ reproduces linear
+/// with the octant boundary integrals of [`octant_face_points`]. Because Φ reproduces linear
 /// fields and the faces integrate X ⊗ n exactly, the stencils reproduce linear fields; because
-/// interior faces cancel, Σ_I V_I g_IJ = ∮_∂Ω φ_J n dA (the integration constraint that makes
-/// the Galerkin patch test pass). `support[J]` is node J's kernel support a_J. Rows come in the
+/// interior faces cancel, Σ_I V_I g_IJ = ∮_∂Ω Φ_J n dA (the integration constraint that makes
+/// the Galerkin patch test pass). `support[J]` is node J's kernel support a_J; `coupling`
+/// the nodal R, interpolated in each element by its shape functions. Rows come in the
 /// order of [`crate::integration::NodalIntegration`]: points by index; sub-cells grouped by
 /// owner, each owner's adjacent (element, corner) pairs in order.
 pub fn smoothed_stencils(
     mesh: &crate::mesh::Mesh,
     integration: &crate::integration::NodalIntegration,
     support: &[Support],
+    coupling: Option<&[f64]>,
 ) -> Result<(StencilRows, StencilRows), IllConditioned> {
     use rayon::prelude::*;
     let neighbours = Neighbours::new(&mesh.nodes, support);
@@ -479,26 +516,27 @@ pub fn smoothed_stencils(
         .par_iter()
         .enumerate()
         .map(|(i, adjacent)| {
-            let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+            let mut scratch = (Vec::new(), Vec::new(), Vec::new());
             let mut point: std::collections::BTreeMap<usize, Vec3> = Default::default();
             let mut cells = Vec::with_capacity(adjacent.len());
             for (slot, &(e, a)) in adjacent.iter().enumerate() {
                 let k = integration.subcell_offsets[i] + slot;
-                let hex = mesh.hexes[e].map(|n| mesh.nodes[n]);
+                let hex = &mesh.hexes[e];
                 let mut cell: std::collections::BTreeMap<usize, Vec3> = Default::default();
-                for fp in octant_face_points(&hex, a) {
-                    neighbours.shape_functions(
-                        fp.position,
+                for fp in octant_face_points(&hex.map(|n| mesh.nodes[n]), a) {
+                    coupled_values(
+                        &neighbours,
                         support[i].reach,
-                        &mut near,
-                        &mut phi,
-                        &mut grad,
+                        hex,
+                        &fp,
+                        coupling,
+                        &mut scratch,
+                        |j, f| {
+                            if f != 0.0 {
+                                *cell.entry(j).or_insert_with(Vec3::zeros) += fp.normal_area * f;
+                            }
+                        },
                     )?;
-                    for (&j, &f) in near.iter().zip(&phi) {
-                        if f != 0.0 {
-                            *cell.entry(j).or_insert_with(Vec3::zeros) += fp.normal_area * f;
-                        }
-                    }
                 }
                 let vk = integration.subcell_volume[k];
                 for (&j, g) in &cell {
@@ -519,11 +557,14 @@ pub fn smoothed_stencils(
     Ok((point_rows, subcell_rows))
 }
 
-/// The nodal values of the RK shape functions, Λ_IJ = φ_J(X_I), one row per node: the map
-/// u = Λ d from RK coefficients d to nodal values u. Entries with φ = 0 are left out.
+/// The nodal values of the coupled shape functions, Λ_IJ = Φ_J(X_I) = (1 − R_I) δ_IJ +
+/// R_I φ_J(X_I) (R ≡ 1 without a coupling field), one row per node: the map u = Λ d from
+/// coefficients d to nodal values u. Entries with Φ = 0 are left out; a node with R = 0 has
+/// the identity row.
 pub fn nodal_values(
     nodes: &[Vec3],
     support: &[Support],
+    coupling: Option<&[f64]>,
 ) -> Result<Vec<Vec<(usize, f64)>>, IllConditioned> {
     use rayon::prelude::*;
     let neighbours = Neighbours::new(nodes, support);
@@ -531,24 +572,40 @@ pub fn nodal_values(
         .par_iter()
         .enumerate()
         .map(|(i, &x)| {
+            let r = coupling.map_or(1.0, |c| c[i]);
+            if r == 0.0 {
+                return Ok(vec![(i, 1.0)]);
+            }
             let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
             neighbours.shape_functions(x, support[i].reach, &mut near, &mut phi, &mut grad)?;
-            Ok(near
+            let mut row: Vec<(usize, f64)> = near
                 .iter()
                 .zip(&phi)
                 .filter(|(_, &f)| f != 0.0)
-                .map(|(&j, &f)| (j, f))
-                .collect())
+                .map(|(&j, &f)| (j, r * f))
+                .collect();
+            if r < 1.0 {
+                match row.iter_mut().find(|(j, _)| *j == i) {
+                    Some(entry) => entry.1 += 1.0 - r,
+                    None => {
+                        row.push((i, 1.0 - r));
+                        row.sort_by_key(|e| e.0);
+                    }
+                }
+            }
+            Ok(row)
         })
         .collect()
 }
 
-/// ∮_∂Ω φ_J n dA for every node J, with the face points of [`octant_face_points`] on the
+/// ∮_∂Ω Φ_J n dA for every node J (the coupled functions of [`smoothed_stencils`]; the RK
+/// ones without a coupling field), with the face points of [`octant_face_points`] on the
 /// octant faces that lie on the body's boundary: what the Galerkin patch test compares the
-/// internal force with (f_J = P ∮ φ_J n dA for a uniform first Piola–Kirchhoff stress P).
+/// internal force with (f_J = P ∮ Φ_J n dA for a uniform first Piola–Kirchhoff stress P).
 pub fn boundary_integrals(
     mesh: &crate::mesh::Mesh,
     support: &[Support],
+    coupling: Option<&[f64]>,
 ) -> Result<Vec<Vec3>, IllConditioned> {
     let boundary_faces: std::collections::HashSet<[usize; 4]> = mesh
         .boundary_faces()
@@ -559,7 +616,7 @@ pub fn boundary_integrals(
         })
         .collect();
     let neighbours = Neighbours::new(&mesh.nodes, support);
-    let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+    let mut scratch = (Vec::new(), Vec::new(), Vec::new());
     let mut boundary = vec![Vec3::zeros(); mesh.nodes.len()];
     for hex in &mesh.hexes {
         let x = hex.map(|i| mesh.nodes[i]);
@@ -581,16 +638,15 @@ pub fn boundary_integrals(
                     continue;
                 }
                 for fp in &points[(2 * axis + 1) * 4..(2 * axis + 2) * 4] {
-                    neighbours.shape_functions(
-                        fp.position,
+                    coupled_values(
+                        &neighbours,
                         support[hex[corner]].reach,
-                        &mut near,
-                        &mut phi,
-                        &mut grad,
+                        hex,
+                        fp,
+                        coupling,
+                        &mut scratch,
+                        |j, f| boundary[j] += fp.normal_area * f,
                     )?;
-                    for (&j, &f) in near.iter().zip(&phi) {
-                        boundary[j] += fp.normal_area * f;
-                    }
                 }
             }
         }
@@ -794,7 +850,7 @@ mod tests {
         }
         let ni = crate::integration::NodalIntegration::fe(&mesh).unwrap();
         let support = vec![Support::sphere(2.0 * h); mesh.nodes.len()];
-        let (points, subcells) = smoothed_stencils(&mesh, &ni, &support).unwrap();
+        let (points, subcells) = smoothed_stencils(&mesh, &ni, &support, None).unwrap();
         let a = Mat3::new(0.3, -0.1, 0.2, 0.05, -0.4, 0.1, 0.2, 0.3, 0.25);
         let reproduce = |row: &[(usize, Vec3)]| {
             let mut m = Mat3::zeros();
@@ -832,7 +888,7 @@ mod tests {
                 interior[j] += g * ni.volume[i];
             }
         }
-        let boundary = boundary_integrals(&mesh, &support).unwrap();
+        let boundary = boundary_integrals(&mesh, &support, None).unwrap();
         let scale = boundary.iter().map(|b| b.norm()).fold(0.0, f64::max);
         for j in 0..n {
             assert!(

@@ -150,6 +150,8 @@ pub struct RkSpace {
     pub neighbours: Vec<u32>,
     /// u = Λ d and its inverse ([`crate::transform`]).
     pub map: NodalMap,
+    /// The coupling field R the stencils and the map were built with.
+    pub coupling: Vec<f64>,
 }
 
 /// RK coefficients of the motion (x = Λ dₓ, v = Λ dᵥ) and the last nodal internal force, the
@@ -486,15 +488,39 @@ impl Model {
 
     /// The same model with every point an RK particle of normalized support `c`: RK stencils
     /// smoothed over the same nodal domains and sub-cells, and the nodal-value map.
-    pub fn into_rk(mut self, c: f64) -> Result<Model, crate::rk::IllConditioned> {
+    pub fn into_rk(self, c: f64) -> Result<Model, crate::rk::IllConditioned> {
+        let n = self.points();
+        self.into_coupled(c, vec![1.0; n])
+    }
+
+    /// The same model with points that blend FE and RK by the fixed coupling field
+    /// `coupling` (R per node, 0 = FE, 1 = RK): stencils of the coupled functions
+    /// Φ_J = (1 − R) N_J + R φ_J smoothed over the nodal domains and sub-cells, and the map
+    /// Λ_IJ = Φ_J(X_I) between coefficients and nodal values.
+    pub fn into_coupled(
+        mut self,
+        c: f64,
+        coupling: Vec<f64>,
+    ) -> Result<Model, crate::rk::IllConditioned> {
         let support = crate::rk::supports(&self.mesh, c);
-        self.integration = self.integration.with_rk_stencils(&self.mesh, &support)?;
-        let map = NodalMap::new(&crate::rk::nodal_values(&self.mesh.nodes, &support)?);
+        let field = Some(coupling.as_slice());
+        self.integration = self
+            .integration
+            .with_rk_stencils(&self.mesh, &support, field)?;
+        let rows = crate::rk::nodal_values(&self.mesh.nodes, &support, field)?;
+        let map = NodalMap::new(&rows);
+        // RK neighbours: the nodes whose kernel covers each node (0 for FE points).
+        let neighbours = crate::rk::nodal_values(&self.mesh.nodes, &support, None)?
+            .iter()
+            .zip(&coupling)
+            .map(|(row, &r)| if r > 0.0 { row.len() as u32 } else { 0 })
+            .collect();
         self.rk = Some(RkSpace {
             normalized_support: c,
-            neighbours: map.row_lengths(),
+            neighbours,
             support,
             map,
+            coupling,
         });
         Ok(self)
     }
@@ -521,7 +547,10 @@ impl State {
             v: velocity,
             stress: vec![Mat3::zeros(); n],
             history,
-            coupling: vec![if model.rk.is_some() { 1.0 } else { 0.0 }; n],
+            coupling: model
+                .rk
+                .as_ref()
+                .map_or_else(|| vec![0.0; n], |rk| rk.coupling.clone()),
             points: vec![PointWork::default(); n],
             force: vec![Vec3::zeros(); n],
             external: vec![Vec3::zeros(); n],

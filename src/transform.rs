@@ -380,7 +380,7 @@ mod tests {
             *x += Vec3::new(noise(), noise(), noise()) * (0.15 * h);
         }
         let support = crate::rk::supports(&mesh, crate::rk::DEFAULT_SUPPORT);
-        let rows = crate::rk::nodal_values(&mesh.nodes, &support).unwrap();
+        let rows = crate::rk::nodal_values(&mesh.nodes, &support, None).unwrap();
         let map = NodalMap::new(&rows);
         let n = mesh.nodes.len();
         let d: Vec<Vec3> = (0..n)

@@ -224,7 +224,7 @@ fn rk_galerkin_patch_test() {
         let model = rk_model(block(5, distortion, 11), kcview::rk::DEFAULT_SUPPORT);
         let (internal, piola) = linear_field_forces(&model);
         let support = &model.rk.as_ref().unwrap().support;
-        let boundary: Vec<Vec3> = kcview::rk::boundary_integrals(&model.mesh, support)
+        let boundary: Vec<Vec3> = kcview::rk::boundary_integrals(&model.mesh, support, None)
             .unwrap()
             .iter()
             .map(|b| piola * b)
@@ -257,5 +257,74 @@ fn rk_no_spurious_low_energy_modes() {
         let model = rk_model(block(4, distortion, 5), c);
         let ratios = assert_no_spurious_modes(&model, &format!("c {c}, distortion {distortion}"));
         println!("c {c}, distortion {distortion}: ω/ω_ref {ratios:.3?}");
+    }
+}
+
+/// A coupling field with a transition zone around the corner X = 0 of a block of spacing
+/// h = 0.01: R = 1 within 1.5 h, R = (3h − d)/(1.5 h) out to 3 h, 0 beyond (the d1/d2 rule
+/// of DESIGN §2.4 with d1 = 1.5 h, d2 = 2 d1). Asserts that all three kinds of point occur.
+fn transition_zone(mesh: &kcview::mesh::Mesh) -> Vec<f64> {
+    let (d1, d2) = (0.015, 0.03);
+    let r: Vec<f64> = mesh
+        .nodes
+        .iter()
+        .map(|x| ((d2 - x.norm()) / (d2 - d1)).clamp(0.0, 1.0))
+        .collect();
+    assert!(r.contains(&1.0));
+    assert!(r.iter().any(|&v| v > 0.0 && v < 1.0));
+    assert!(r.contains(&0.0));
+    r
+}
+
+/// The elastic model of `mesh` whose points blend FE and RK by [`transition_zone`].
+fn coupled_model(mesh: kcview::mesh::Mesh) -> kcview::solver::Model {
+    let r = transition_zone(&mesh);
+    elastic_model(mesh, Controls::default().stabilization)
+        .into_coupled(kcview::rk::DEFAULT_SUPPORT, r)
+        .unwrap()
+}
+
+/// Coupled points across a transition zone (R = 0, 0 < R < 1 and R = 1 in one block): a
+/// linear field gives the same deformation gradient everywhere, a uniform stress and no
+/// stabilization stress (1e-10), regular and distorted.
+#[test]
+fn coupled_patch_test_constant_strain() {
+    for distortion in [0.0, 0.15] {
+        let model = coupled_model(block(5, distortion, 7));
+        assert_constant_strain(&model, &format!("distortion {distortion}"));
+    }
+}
+
+/// Coupled Galerkin patch test across a transition zone: the force on every coefficient equals
+/// P ∮ Φ_J n dA, Φ_J = (1 − R) N_J + R φ_J, to 1e-10 of the largest, regular and distorted.
+/// (Blending the FE and RK stencils point by point, g = (1 − R_I) g_FE + R_I g_RK, misses
+/// the ∇R (φ_J − N_J) part of ∇Φ_J: on this regular block its Σ_I V_I g_IJ is off
+/// ∮ Φ_J n dA by 8.2e-3 of the largest.)
+#[test]
+fn coupled_galerkin_patch_test() {
+    for distortion in [0.0, 0.15] {
+        let model = coupled_model(block(5, distortion, 11));
+        let (internal, piola) = linear_field_forces(&model);
+        let rk = model.rk.as_ref().unwrap();
+        let boundary: Vec<Vec3> =
+            kcview::rk::boundary_integrals(&model.mesh, &rk.support, Some(&rk.coupling))
+                .unwrap()
+                .iter()
+                .map(|b| piola * b)
+                .collect();
+        assert_galerkin(&internal, &boundary, &format!("distortion {distortion}"));
+    }
+}
+
+/// A free 4 × 4 × 4-node block with a transition zone has exactly six zero-energy modes and
+/// no spurious low-energy modes, regular and distorted.
+#[test]
+fn coupled_block_has_six_zero_modes_and_no_spurious_ones() {
+    for distortion in [0.0, 0.15] {
+        let label = format!("coupled, distortion {distortion}");
+        let model = coupled_model(block(4, distortion, 3));
+        assert_six_zero_modes(&model, &label);
+        let ratios = assert_no_spurious_modes(&model, &label);
+        println!("{label}: ω/ω_ref {ratios:.3?}");
     }
 }
