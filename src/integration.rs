@@ -317,9 +317,12 @@ impl NodalIntegration {
         let (points, subcells) = crate::rk::smoothed_stencils(mesh, self, support, coupling)?;
         let n = mesh.nodes.len();
         Ok(NodalIntegration {
+            volume: self.volume.clone(),
             points: Stencils::from_rows(&points, n),
             subcells: Stencils::from_rows(&subcells, n),
-            ..self.clone()
+            subcell_volume: self.subcell_volume.clone(),
+            subcell_offsets: self.subcell_offsets.clone(),
+            subcell_owner: self.subcell_owner.clone(),
         })
     }
 }

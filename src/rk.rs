@@ -133,7 +133,8 @@ impl Support {
 
     /// z = √(Yᵀ A Y).
     pub fn z(&self, y: Vec3) -> f64 {
-        y.dot(&(self.metric * y)).max(0.0).sqrt()
+        // |·| only absorbs round-off below zero; a NaN stays NaN and is no neighbour.
+        y.dot(&(self.metric * y)).abs().sqrt()
     }
 }
 
@@ -141,7 +142,7 @@ impl Support {
 /// z = √(Yᵀ A Y) (the seed's |Y|/a for a sphere).
 pub fn kernel(y: Vec3, a: &Support) -> (f64, Vec3) {
     let ay = a.metric * y;
-    let z = y.dot(&ay).max(0.0).sqrt();
+    let z = y.dot(&ay).abs().sqrt();
     let (w, dw_dz) = cubic_spline(z);
     let gradient = if z > 0.0 && w > 0.0 {
         ay * (dw_dz / z)
@@ -157,9 +158,9 @@ pub const DEFAULT_SUPPORT: f64 = 1.5;
 /// The support of every node: the ellipsoid of c² S², S² = mean over the elements at the node
 /// of H Hᵀ, H the matrix of the element's three edges at the node (the local nodal spacing
 /// tensor). On a lattice of spacings hᵢ this is the box-aligned ellipsoid of semi-axes c·hᵢ;
-/// on a mesh of thin or turned elements the ellipsoid turns and stretches with them. `None`
-/// for a node whose elements are degenerate.
-pub fn supports(mesh: &crate::mesh::Mesh, c: f64) -> Vec<Support> {
+/// on a mesh of thin or turned elements the ellipsoid turns and stretches with them. A node
+/// whose edges do not span space (a node in no element) is an error: it has no neighbours.
+pub fn supports(mesh: &crate::mesh::Mesh, c: f64) -> Result<Vec<Support>, IllConditioned> {
     use crate::mesh::HEX_CORNERS;
     mesh.node_elements()
         .iter()
@@ -178,7 +179,11 @@ pub fn supports(mesh: &crate::mesh::Mesh, c: f64) -> Vec<Support> {
                 }
             }
             let tensor = tensor * (c * c / adjacent.len().max(1) as f64);
-            Support::from_tensor(tensor).unwrap_or_else(|| Support::sphere(0.0))
+            Support::from_tensor(tensor).ok_or(IllConditioned {
+                point: mesh.nodes[j],
+                neighbours: 0,
+                condition: f64::INFINITY,
+            })
         })
         .collect()
 }
@@ -420,7 +425,7 @@ pub struct FacePoint {
 /// In natural coordinates the octant is the box between 0 and the corner's ±1 in each
 /// direction. On each face the 2 × 2 Gauss points carry n dA = cof(J) N dA_ξ (Nanson), N the
 /// outward natural normal; the point set is symmetric, so a face shared by two octants or two
-/// elements gets the same points from both sides and its contributions cancel exactly. Faces
+/// elements gets the same points from both sides and its contributions cancel (to round-off). Faces
 /// come in the order (axis 0: ξ = 0, ξ = ±1), (axis 1: …), (axis 2: …), four points each.
 pub fn octant_face_points(x: &[Vec3; 8], corner: usize) -> [FacePoint; 24] {
     let c = crate::mesh::HEX_CORNERS[corner];
@@ -708,7 +713,7 @@ mod tests {
         for c in [DEFAULT_SUPPORT, 2.0] {
             for jitter in [0.0, 0.2] {
                 let mesh = jittered_block(n, h, jitter);
-                let support = supports(&mesh, c);
+                let support = supports(&mesh, c).unwrap();
                 let neighbours = Neighbours::new(&mesh.nodes, &support);
                 let id = |i: usize, j: usize, k: usize| i + n * (j + n * k);
                 let (mid, last) = (n / 2, n - 1);
@@ -764,7 +769,7 @@ mod tests {
         let mut mesh =
             crate::mesh::Mesh::block(Vec3::zeros(), Vec3::new(0.01, 0.01, 0.1), [2, 2, 200]);
         let semi_axes = Vec3::new(7.5e-3, 7.5e-3, 7.5e-4);
-        for a in supports(&mesh, 1.5) {
+        for a in supports(&mesh, 1.5).unwrap() {
             assert!((a.reach - semi_axes).norm() < 1e-15);
             let expected = Mat3::from_diagonal(&semi_axes.map(|s| 1.0 / (s * s)));
             assert!((a.metric - expected).norm() < 1e-9 * expected.norm());
@@ -775,7 +780,7 @@ mod tests {
             *x = turn * *x;
         }
         let r = turn.into_inner();
-        for a in supports(&mesh, 1.5) {
+        for a in supports(&mesh, 1.5).unwrap() {
             for i in 0..3 {
                 let axis = r.column(i).into_owned();
                 let z = a.z(axis * semi_axes[i]);

@@ -146,7 +146,8 @@ pub struct RkSpace {
     pub normalized_support: f64,
     /// Kernel support of every node.
     pub support: Vec<crate::rk::Support>,
-    /// Kernel neighbours of every node (the nodes whose support covers it).
+    /// The number of RK kernel neighbours of every node (the nodes whose support covers it;
+    /// 0 for FE points).
     pub neighbours: Vec<u32>,
     /// u = Λ d and its inverse ([`crate::transform`]).
     pub map: NodalMap,
@@ -502,7 +503,7 @@ impl Model {
         c: f64,
         coupling: Vec<f64>,
     ) -> Result<Model, crate::rk::IllConditioned> {
-        let support = crate::rk::supports(&self.mesh, c);
+        let support = crate::rk::supports(&self.mesh, c)?;
         let field = Some(coupling.as_slice());
         self.integration = self
             .integration
@@ -571,6 +572,10 @@ impl State {
         apply_kinematic(model, &mut state, 0.0, None);
         state.sync_coefficients(model)?;
         compute_forces(model, &mut state, 0.0)?;
+        if let Some(c) = &mut state.coefficients {
+            // The mean iterations per step count the steps' solves only.
+            c.total_iterations = 0;
+        }
         let (dt, element) = stable_time_step(model, &state)?;
         if !(dt.is_finite() && is_positive(dt)) {
             return Err(Failure::NoTimeStep { element, dt });

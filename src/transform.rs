@@ -17,7 +17,8 @@
 //! close to the identity: its diagonal φ_I(X_I) carries most of each row (0.69 of it at
 //! c = 1.5 on a regular lattice). BiCGSTAB (van der Vorst, SIAM J. Sci. Stat. Comput. 13
 //! (1992) 631–644) with a Jacobi preconditioner, started from the previous step's solution,
-//! converges in 6–10 iterations per solve. The three components are solved at once with their own
+//! converges in about 6 (the elastic bar) to 12 (the Taylor bar's O-grid) iterations per
+//! solve. The three components are solved at once with their own
 //! scalars. The tolerance is ‖r‖∞ ≤ 1e-12 ‖b‖∞. On the RK Taylor bar (8 × 80) that takes
 //! 19.6 iterations per step (both solves); 1e-10 takes 15.7 and 10 % less time with the same
 //! final shape and energy balance to four digits, but leaves errors of 1.2e-10 in the patch
@@ -34,16 +35,29 @@ pub const TOLERANCE: f64 = 1e-12;
 /// Iterations after which a solve gives up.
 pub const MAX_ITERATIONS: usize = 200;
 
-/// A solve with Λ or Λᵀ did not reach the tolerance.
+/// A solve with Λ or Λᵀ failed.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-#[error("RK nodal-value solve did not converge in {iterations} iterations (relative residual {residual:.2e}, largest at node {node})")]
-pub struct NotConverged {
-    /// Iterations taken.
-    pub iterations: usize,
-    /// ‖r‖∞ / ‖b‖∞ at the end.
-    pub residual: f64,
-    /// The node with the largest residual.
-    pub node: usize,
+pub enum NotConverged {
+    /// It did not reach the tolerance.
+    #[error("RK nodal-value solve did not converge in {iterations} iterations (relative residual {residual:.2e}, largest at node {node})")]
+    Stalled {
+        /// Iterations taken.
+        iterations: usize,
+        /// ‖r‖∞ / ‖b‖∞ at the end.
+        residual: f64,
+        /// The node with the largest residual.
+        node: usize,
+    },
+    /// The right-hand side, the start value or an iterate is not finite.
+    #[error(
+        "RK nodal-value solve met a non-finite value at node {node} after {iterations} iterations"
+    )]
+    NonFinite {
+        /// Iterations taken.
+        iterations: usize,
+        /// The first node with a non-finite value.
+        node: usize,
+    },
 }
 
 /// A sparse matrix in CSR form acting on vector fields.
@@ -82,13 +96,9 @@ impl Csr {
 
     /// out = A x.
     fn multiply(&self, x: &[Vec3], out: &mut [Vec3]) {
-        out.par_iter_mut().enumerate().for_each(|(i, o)| {
-            let mut sum = Vec3::zeros();
-            for e in self.offsets[i]..self.offsets[i + 1] {
-                sum += x[self.columns[e] as usize] * self.values[e];
-            }
-            *o = sum;
-        });
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, oc)| multiply_chunk(self, x, c * CHUNK, oc));
     }
 
     fn bytes(&self) -> usize {
@@ -167,9 +177,30 @@ impl NodalMap {
 /// order, so they do not depend on the number of threads.
 const CHUNK: usize = 1024;
 
-/// Component-wise largest |a| of a slice.
+/// Component-wise max that keeps a NaN (nalgebra's `sup` may drop one).
+fn sup(a: Vec3, b: Vec3) -> Vec3 {
+    Vec3::from_fn(|i, _| {
+        if a[i].is_nan() || b[i].is_nan() {
+            f64::NAN
+        } else {
+            a[i].max(b[i])
+        }
+    })
+}
+
+/// Component-wise largest |a| of a slice (NaN if any entry is NaN).
 fn max_abs(a: &[Vec3]) -> Vec3 {
-    a.iter().fold(Vec3::zeros(), |m, v| m.sup(&v.abs()))
+    a.iter().fold(Vec3::zeros(), |m, v| sup(m, v.abs()))
+}
+
+/// The first node whose value is not finite.
+fn first_non_finite(a: &[Vec3]) -> Option<usize> {
+    a.iter().position(|v| !v.iter().all(|c| c.is_finite()))
+}
+
+/// Whether every component of a residual norm is finite.
+fn finite(m: Vec3) -> bool {
+    m.iter().all(|c| c.is_finite())
 }
 
 /// Partials of one chunk, added in chunk order.
@@ -208,10 +239,16 @@ fn bicgstab(
     x: &mut [Vec3],
 ) -> Result<usize, NotConverged> {
     let n = b.len();
+    if let Some(node) = first_non_finite(b).or_else(|| first_non_finite(x)) {
+        return Err(NotConverged::NonFinite {
+            iterations: 0,
+            node,
+        });
+    }
     let scale = b
         .par_chunks(CHUNK)
         .map(max_abs)
-        .reduce(Vec3::zeros, |p, q| p.sup(&q))
+        .reduce(Vec3::zeros, sup)
         .max();
     if scale == 0.0 {
         x.iter_mut().for_each(|v| *v = Vec3::zeros());
@@ -234,7 +271,7 @@ fn bicgstab(
             [rho, max_abs(rc)]
         })
         .collect();
-    let r_max = partials.iter().fold(Vec3::zeros(), |m, p| m.sup(&p[1]));
+    let r_max = partials.iter().fold(Vec3::zeros(), |m, p| sup(m, p[1]));
     if r_max.max() <= limit {
         return Ok(0);
     }
@@ -288,11 +325,14 @@ fn bicgstab(
                     xc[k] += alpha.component_mul(&y[i]);
                     rc[k] -= alpha.component_mul(&v[i]);
                     zc[k] = rc[k] * inverse_diagonal[i];
-                    m = m.sup(&rc[k].abs());
+                    m = sup(m, rc[k].abs());
                 }
                 m
             })
-            .reduce(Vec3::zeros, |p, q| p.sup(&q));
+            .reduce(Vec3::zeros, sup);
+        if !finite(s_max) {
+            return Err(non_finite(x, iteration));
+        }
         if s_max.max() <= limit {
             return Ok(iteration);
         }
@@ -329,34 +369,43 @@ fn bicgstab(
                     if rc[k].amax() > m.max() {
                         at = i;
                     }
-                    m = m.sup(&rc[k].abs());
+                    m = sup(m, rc[k].abs());
                 }
                 ([rho], m, at)
             })
             .collect();
         let (m, at) = partials.iter().fold((Vec3::zeros(), 0), |(m, at), p| {
             if p.1.max() > m.max() {
-                (m.sup(&p.1), p.2)
+                (sup(m, p.1), p.2)
             } else {
-                (m.sup(&p.1), at)
+                (sup(m, p.1), at)
             }
         });
+        if !finite(m) {
+            return Err(non_finite(x, iteration));
+        }
         residual = m.max();
         worst = at;
         if residual <= limit {
             return Ok(iteration);
         }
-        if !residual.is_finite() {
-            break;
-        }
         rho_old = rho;
         rho = ordered_sum(partials.into_iter().map(|p| p.0).collect())[0];
     }
-    Err(NotConverged {
+    Err(NotConverged::Stalled {
         iterations: MAX_ITERATIONS,
         residual: residual / scale,
         node: worst,
     })
+}
+
+/// The error for an iterate that went non-finite (the node of the first bad entry of `x`, or
+/// node 0 if only the residual is).
+fn non_finite(x: &[Vec3], iterations: usize) -> NotConverged {
+    NotConverged::NonFinite {
+        iterations,
+        node: first_non_finite(x).unwrap_or(0),
+    }
 }
 
 #[cfg(test)]
@@ -379,7 +428,7 @@ mod tests {
         for x in &mut mesh.nodes {
             *x += Vec3::new(noise(), noise(), noise()) * (0.15 * h);
         }
-        let support = crate::rk::supports(&mesh, crate::rk::DEFAULT_SUPPORT);
+        let support = crate::rk::supports(&mesh, crate::rk::DEFAULT_SUPPORT).unwrap();
         let rows = crate::rk::nodal_values(&mesh.nodes, &support, None).unwrap();
         let map = NodalMap::new(&rows);
         let n = mesh.nodes.len();
@@ -417,5 +466,15 @@ mod tests {
         assert!(r <= TOLERANCE, "Λᵀ solve residual {r:e}");
         let err = (0..n).map(|i| (f_u[i] - d[i]).amax()).fold(0.0, f64::max);
         assert!(err < 100.0 * TOLERANCE, "Λᵀ solve error {err:e}");
+        // A non-finite right-hand side is a typed error naming the node, not a NaN result.
+        u[7].y = f64::NAN;
+        let err = map.solve(&u, &mut solved).unwrap_err();
+        assert_eq!(
+            err,
+            NotConverged::NonFinite {
+                iterations: 0,
+                node: 7
+            }
+        );
     }
 }

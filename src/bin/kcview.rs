@@ -149,7 +149,7 @@ fn main() -> ExitCode {
                         samples.join(", ")
                     );
                     println!(
-                        "    model build (stencils, RK map) {:.3} s median; {:.0} bytes per node in the model's and state's arrays",
+                        "    model build (stencils, RK map, initial state) {:.3} s median; {:.0} bytes per node in the model's and state's arrays",
                         r.median_build(),
                         r.bytes_per_node
                     );
