@@ -27,17 +27,21 @@
 //! and fails at 1.4. So the critical factor is 1.0–1.1 for the worst case measured, and 0.9
 //! keeps a margin of at least 10 %.
 //!
-//! RK points: the same formula on the elements around them, times κ = 0.9
-//! ([`RK_TIME_STEP_FACTOR`]; for an element whose nodes have coupling R, 1 − (1 − κ) max R).
-//! RK stiffness acts on nodal values through Λ⁻¹ ([`crate::transform`]), which raises the
-//! highest frequency above FE's on irregular meshes: ω_max(RK)/ω_max(FE) on the same nodes and
-//! masses is 1.02 on a regular 4³ block, 1.06 with nodes moved by ±15 % of h, and 1.18 on a
-//! quarter-cylinder O-grid (4 × 4 divisions), at c = 1.5. Measured with κ = 0.9 (the safety
-//! factor s raised past 1 in a test harness): the RK elastic bar runs stable at s = 1.05 and
-//! inverts an octant within 15 µs at s = 1.1, so its critical s·κ lies in 0.95–0.99; the RK
-//! Taylor bar (6 × 60, 30 µs) is stable to s = 1.3 and inverts at 1.4. The defaults
-//! (s = 0.9, κ = 0.9) run RK elements at 0.81 of the formula, a margin of 14 % or more below
-//! the bar's limit, which also covers the cylinder's 1.18.
+//! RK points have a step of their own that needs no element: Δt_I = s κ ℓ_I / (Q + √(Q² + c²))
+//! with ℓ_I = ℓ_I⁰ σ_min(F_I) (ℓ_I⁰ the mean reference length V/A_max of the point's elements,
+//! σ_min the smallest principal stretch), c at the current density and κ = 0.9
+//! ([`RK_TIME_STEP_FACTOR`]). Elements whose nodes are all RK particles are skipped, so an
+//! RK region whose FE elements tangle does not stop the run; an element with some RK nodes
+//! keeps the element formula times 1 − (1 − κ) max R. Why κ: RK stiffness acts on nodal values
+//! through Λ⁻¹ ([`crate::transform`]), which raises the highest frequency above FE's on
+//! irregular meshes: ω_max(RK)/ω_max(FE) on the same nodes and masses is 1.02 on a regular
+//! 4³ block, 1.06 with nodes moved by ±15 % of h, and 1.18 on a quarter-cylinder O-grid
+//! (4 × 4 divisions), at c = 1.5. Measured (the safety factor s raised past 1 in a test
+//! harness): the RK elastic bar runs stable at s = 1.05 and inverts an octant within 7 µs at
+//! s = 1.1, so its critical s·κ lies in 0.95–0.99; the RK Taylor bar (6 × 60, 30 µs) is
+//! stable to s = 1.4 (energy balance 4.3e-3). The defaults (s = 0.9, κ = 0.9) run RK points at
+//! 0.81 of the formula, a margin of 14 % or more below the bar's limit, which also covers the
+//! cylinder's 1.18.
 //!
 //! # Bulk viscosity
 //!
@@ -215,18 +219,20 @@ pub enum Failure {
         what: &'static str,
     },
     /// The initial state has no usable stable time step.
-    #[error("no usable stable time step ({dt:e} s at element {element}): check the densities and elastic moduli")]
+    #[error("no usable stable time step ({dt:e} s at {limiter}): check the densities and elastic moduli")]
     NoTimeStep {
-        /// The element that sets the step.
-        element: usize,
+        /// The element or point that sets the step.
+        limiter: Limiter,
         /// The step (s).
         dt: f64,
     },
     /// The stable time step fell below the collapse limit.
-    #[error("time step collapsed to {dt:.3e} s (limit {limit:.3e} s) at element {element}, t = {time:.6e} s")]
+    #[error(
+        "time step collapsed to {dt:.3e} s (limit {limit:.3e} s) at {limiter}, t = {time:.6e} s"
+    )]
     TimeStepCollapse {
-        /// The element that sets the step.
-        element: usize,
+        /// The element or point that sets the step.
+        limiter: Limiter,
         /// Simulated time (s).
         time: f64,
         /// The step (s).
@@ -365,8 +371,8 @@ pub struct State {
     pub dt_prev: f64,
     /// The first time step, the reference for collapse (s).
     pub dt_first: f64,
-    /// Element that set the current time step.
-    pub dt_element: usize,
+    /// The element or RK point that set the current time step.
+    pub dt_limiter: Limiter,
     /// Current positions x (m).
     pub x: Vec<Vec3>,
     /// Velocities v at the last half step (m/s).
@@ -543,7 +549,7 @@ impl State {
             dt: 0.0,
             dt_prev: 0.0,
             dt_first: 0.0,
-            dt_element: 0,
+            dt_limiter: Limiter::Element(0),
             x: model.mesh.nodes.clone(),
             v: velocity,
             stress: vec![Mat3::zeros(); n],
@@ -576,13 +582,13 @@ impl State {
             // The mean iterations per step count the steps' solves only.
             c.total_iterations = 0;
         }
-        let (dt, element) = stable_time_step(model, &state)?;
+        let (dt, limiter) = stable_time_step(model, &state)?;
         if !(dt.is_finite() && is_positive(dt)) {
-            return Err(Failure::NoTimeStep { element, dt });
+            return Err(Failure::NoTimeStep { limiter, dt });
         }
         state.dt = dt;
         state.dt_first = dt;
-        state.dt_element = element;
+        state.dt_limiter = limiter;
         state.initial_energy = state.energies(model).total();
         Ok(state)
     }
@@ -735,11 +741,11 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
     state.time += dt;
     state.step += 1;
     compute_forces(model, state, dt)?;
-    let (dt_new, element) = stable_time_step(model, state)?;
+    let (dt_new, limiter) = stable_time_step(model, state)?;
     let limit = model.controls.min_time_step_ratio * state.dt_first;
     if dt_new < limit {
         return Err(Failure::TimeStepCollapse {
-            element,
+            limiter,
             time: state.time,
             dt: dt_new,
             limit,
@@ -747,7 +753,7 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
     }
     state.dt_prev = dt;
     state.dt = dt_new;
-    state.dt_element = element;
+    state.dt_limiter = limiter;
     Ok(())
 }
 
@@ -983,14 +989,27 @@ fn split_by_offsets<'a, T>(mut data: &'a mut [T], offsets: &[usize]) -> Vec<&'a 
 }
 
 /// The stable time step and the element that sets it (see the module docs).
-pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, usize), Failure> {
+pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, Limiter), Failure> {
     let (c_l, c_q) = (model.controls.bulk_linear, model.controls.bulk_quadratic);
+    let step = |length: f64, c: f64, trace_d: f64| {
+        let q = if trace_d < 0.0 {
+            c_l * c - c_q * length * trace_d
+        } else {
+            0.0
+        };
+        length / (q + (q * q + c * c).sqrt())
+    };
     let (dt, element, volume) = model
         .mesh
         .hexes
         .par_iter()
         .enumerate()
         .map(|(e, hex)| {
+            let coupling = hex.iter().map(|&i| state.coupling[i]).fold(1.0, f64::min);
+            if coupling == 1.0 && model.rk.is_some() {
+                // Only RK particles: their own step below, the element is not needed.
+                return (f64::INFINITY, e, 0.0);
+            }
             let (volume, length) = fe::characteristic_length(&hex.map(|i| state.x[i]));
             if !is_positive(volume) {
                 return (f64::NEG_INFINITY, e, volume);
@@ -1002,12 +1021,7 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, usize), Fa
                 .fold(0.0, f64::min);
             let coupling = hex.iter().map(|&i| state.coupling[i]).fold(0.0, f64::max);
             let factor = 1.0 - (1.0 - RK_TIME_STEP_FACTOR) * coupling;
-            let q = if trace_d < 0.0 {
-                c_l * c - c_q * length * trace_d
-            } else {
-                0.0
-            };
-            (factor * length / (q + (q * q + c * c).sqrt()), e, volume)
+            (factor * step(length, c, trace_d), e, volume)
         })
         .reduce(
             || (f64::INFINITY, usize::MAX, 0.0),
@@ -1020,5 +1034,52 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, usize), Fa
             volume,
         });
     }
-    Ok((model.controls.time_step_safety * dt, element))
+    let mut limit = (dt, Limiter::Element(element));
+    if model.rk.is_some() {
+        let (dt_point, point) = state
+            .points
+            .par_iter()
+            .enumerate()
+            .map(|(i, work)| {
+                if state.coupling[i] == 0.0 {
+                    return (f64::INFINITY, i);
+                }
+                let f = work.def_grad;
+                let stretch = (f.transpose() * f)
+                    .symmetric_eigenvalues()
+                    .min()
+                    .max(0.0)
+                    .sqrt();
+                let m = model.material_of(i);
+                let c = (m.dilatational_modulus() / m.density() * f.determinant().max(0.0)).sqrt();
+                let length = model.point_length[i] * stretch;
+                (RK_TIME_STEP_FACTOR * step(length, c, work.trace_d), i)
+            })
+            .reduce(
+                || (f64::INFINITY, usize::MAX),
+                |a, b| if b < a { b } else { a },
+            );
+        if dt_point < limit.0 {
+            limit = (dt_point, Limiter::Point(point));
+        }
+    }
+    Ok((model.controls.time_step_safety * limit.0, limit.1))
+}
+
+/// What sets the stable time step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Limiter {
+    /// An FE element (index).
+    Element(usize),
+    /// An RK point (node index).
+    Point(usize),
+}
+
+impl std::fmt::Display for Limiter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Limiter::Element(e) => write!(f, "element {e}"),
+            Limiter::Point(i) => write!(f, "point {i}"),
+        }
+    }
 }
