@@ -151,6 +151,17 @@ impl Stencils {
         }
     }
 
+    /// The rows as `(node, weight)` pairs (the inverse of [`Stencils::from_rows`]).
+    pub fn to_rows(&self) -> StencilRows {
+        (0..self.rows())
+            .map(|r| {
+                (self.offsets[r]..self.offsets[r + 1])
+                    .map(|e| (self.nodes[e] as usize, self.weights[e]))
+                    .collect()
+            })
+            .collect()
+    }
+
     /// Memory held by the arrays (bytes).
     pub fn bytes(&self) -> usize {
         use std::mem::size_of_val;

@@ -11,6 +11,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod bc;
+pub mod coupling;
 pub mod fe;
 pub mod integration;
 pub mod material;

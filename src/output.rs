@@ -42,8 +42,14 @@ pub fn point_field(model: &Model, state: &State, name: &str) -> Vec<f32> {
                 "von_mises" => material::von_mises(&state.stress[i]),
                 "speed" => state.v[i].norm(),
                 "volume_ratio" => state.points[i].def_grad.determinant(),
-                "support_radius" => model.rk.as_ref().map_or(0.0, |rk| rk.support[i].radius),
-                "rk_neighbours" => model.rk.as_ref().map_or(0.0, |rk| rk.neighbours[i] as f64),
+                "support_radius" => match &model.rk {
+                    Some(rk) if state.coupling[i] > 0.0 => rk.support[i].radius,
+                    _ => 0.0,
+                },
+                "rk_neighbours" => state
+                    .rk
+                    .as_ref()
+                    .map_or(0.0, |rk| f64::from(rk.neighbours[i])),
                 _ => f64::NAN,
             };
             v as f32

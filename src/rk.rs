@@ -514,13 +514,36 @@ pub fn smoothed_stencils(
     support: &[Support],
     coupling: Option<&[f64]>,
 ) -> Result<(StencilRows, StencilRows), IllConditioned> {
+    let all: Vec<usize> = (0..mesh.nodes.len()).collect();
+    let per_point = smoothed_rows(mesh, integration, support, coupling, &all)?;
+    let mut point_rows = Vec::with_capacity(mesh.nodes.len());
+    let mut subcell_rows = Vec::with_capacity(integration.subcell_volume.len());
+    for (point, cells) in per_point {
+        point_rows.push(point);
+        subcell_rows.extend(cells);
+    }
+    Ok((point_rows, subcell_rows))
+}
+
+/// A point's stencil row and its sub-cell rows.
+pub type PointRows = (Vec<(usize, Vec3)>, StencilRows);
+
+/// The rows of [`smoothed_stencils`] for the points `points` only: for each, its point row and
+/// its sub-cell rows.
+pub fn smoothed_rows(
+    mesh: &crate::mesh::Mesh,
+    integration: &crate::integration::NodalIntegration,
+    support: &[Support],
+    coupling: Option<&[f64]>,
+    points: &[usize],
+) -> Result<Vec<PointRows>, IllConditioned> {
     use rayon::prelude::*;
     let neighbours = Neighbours::new(&mesh.nodes, support);
     let adjacent = mesh.node_elements();
-    let per_point: Vec<(Vec<(usize, Vec3)>, StencilRows)> = adjacent
+    points
         .par_iter()
-        .enumerate()
-        .map(|(i, adjacent)| {
+        .map(|&i| {
+            let adjacent = &adjacent[i];
             let mut scratch = (Vec::new(), Vec::new(), Vec::new());
             let mut point: std::collections::BTreeMap<usize, Vec3> = Default::default();
             let mut cells = Vec::with_capacity(adjacent.len());
@@ -552,14 +575,7 @@ pub fn smoothed_stencils(
             let vi = integration.volume[i];
             Ok((point.into_iter().map(|(j, g)| (j, g / vi)).collect(), cells))
         })
-        .collect::<Result<_, IllConditioned>>()?;
-    let mut point_rows = Vec::with_capacity(mesh.nodes.len());
-    let mut subcell_rows = Vec::with_capacity(integration.subcell_volume.len());
-    for (point, cells) in per_point {
-        point_rows.push(point);
-        subcell_rows.extend(cells);
-    }
-    Ok((point_rows, subcell_rows))
+        .collect()
 }
 
 /// The nodal values of the coupled shape functions, Λ_IJ = Φ_J(X_I) = (1 − R_I) δ_IJ +
@@ -571,12 +587,23 @@ pub fn nodal_values(
     support: &[Support],
     coupling: Option<&[f64]>,
 ) -> Result<Vec<Vec<(usize, f64)>>, IllConditioned> {
+    let all: Vec<usize> = (0..nodes.len()).collect();
+    nodal_value_rows(nodes, support, coupling, &all)
+}
+
+/// The rows of [`nodal_values`] for the nodes `which` only.
+pub fn nodal_value_rows(
+    nodes: &[Vec3],
+    support: &[Support],
+    coupling: Option<&[f64]>,
+    which: &[usize],
+) -> Result<Vec<Vec<(usize, f64)>>, IllConditioned> {
     use rayon::prelude::*;
     let neighbours = Neighbours::new(nodes, support);
-    nodes
+    which
         .par_iter()
-        .enumerate()
-        .map(|(i, &x)| {
+        .map(|&i| {
+            let x = nodes[i];
             let r = coupling.map_or(1.0, |c| c[i]);
             if r == 0.0 {
                 return Ok(vec![(i, 1.0)]);

@@ -164,6 +164,9 @@ pub struct RunSummary {
     pub path: PathBuf,
     /// RK points: the mean iterations per step of the two nodal-value solves.
     pub rk_iterations: Option<f64>,
+    /// Coupled runs: triggers fired, and the fractions of points with R = 1 and with R > 0
+    /// at the end.
+    pub conversions: Option<(usize, f64, f64)>,
 }
 
 impl RunSummary {
@@ -328,6 +331,21 @@ pub fn run_scenario(
             .coefficients
             .as_ref()
             .map(|c| c.total_iterations as f64 / steps.max(1) as f64),
+        conversions: model
+            .rk
+            .as_ref()
+            .filter(|rk| !rk.triggers.is_empty())
+            .map(|_| {
+                let n = state.coupling.len().max(1) as f64;
+                let count = |p: fn(f64) -> bool| {
+                    state.coupling.iter().filter(|&&r| p(r)).count() as f64 / n
+                };
+                (
+                    state.conversions.len(),
+                    count(|r| r == 1.0),
+                    count(|r| r > 0.0),
+                )
+            }),
     })
 }
 
@@ -446,21 +464,11 @@ fn setup(loaded: &Loaded, model: &Model, first_dt: f64, options: &RunOptions) ->
             ("first time step (s)".into(), format!("{:.4e}", first_dt)),
         ]
         .into_iter()
-        .chain(model.rk.iter().flat_map(|rk| {
-            [
-                (
-                    "RK normalized support c".to_string(),
-                    rk.normalized_support.to_string(),
-                ),
-                (
-                    "RK neighbours per point (mean)".to_string(),
-                    format!(
-                        "{:.1}",
-                        rk.neighbours.iter().map(|&n| f64::from(n)).sum::<f64>()
-                            / rk.neighbours.len() as f64
-                    ),
-                ),
-            ]
+        .chain(model.rk.iter().map(|rk| {
+            (
+                "RK normalized support c".to_string(),
+                rk.normalized_support.to_string(),
+            )
         }))
         .collect(),
         surface_triangles: model
@@ -533,6 +541,13 @@ pub fn summary_text(s: &RunSummary) -> String {
         lo.z * 1e3,
         hi.z * 1e3
     );
+    if let Some((fired, full, partial)) = s.conversions {
+        out += &format!(
+            "  FE → RK conversion: {fired} triggers fired; {:.1} % of the points RK (R = 1), {:.1} % with R > 0\n",
+            100.0 * full,
+            100.0 * partial
+        );
+    }
     if let Some(iterations) = s.rk_iterations {
         out += &format!("  RK nodal-value solves: {iterations:.1} iterations per step\n");
     }

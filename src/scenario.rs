@@ -51,6 +51,42 @@ pub struct Scenario {
     /// Conditions and loads.
     #[serde(default)]
     pub condition: Vec<ConditionSection>,
+    /// Triggers of the FE → RK conversion (method "coupled").
+    #[serde(default)]
+    pub trigger: Vec<TriggerSection>,
+    /// The conversion zone a trigger opens.
+    #[serde(default)]
+    pub coupling: CouplingSection,
+}
+
+/// A trigger: conversion starts at a point where `variable` reaches `threshold`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TriggerSection {
+    /// A state variable of the body's material (e.g. "plastic_strain").
+    pub variable: String,
+    /// The value at which the trigger fires.
+    pub threshold: f64,
+}
+
+/// The conversion zone: R = 1 within d1 of a triggering point, falling to 0 at d2.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CouplingSection {
+    /// d1 (m, default 0: the triggering point's support radius, which is also the least).
+    pub d1: f64,
+    /// d2 / d1 (default 1.2, more than 1).
+    pub d2_ratio: f64,
+}
+
+impl Default for CouplingSection {
+    fn default() -> Self {
+        let z = crate::coupling::Zone::default();
+        CouplingSection {
+            d1: z.d1,
+            d2_ratio: z.ratio,
+        }
+    }
 }
 
 fn default_temperature() -> f64 {
@@ -647,10 +683,13 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     match s.method {
         Method::Fe | Method::Rk => {}
         Method::Coupled => {
-            return bad(
-                "method",
-                "method \"coupled\" is not available in this version: the FE→RK conversion is not implemented yet; use \"fe\" or \"rk\"".into(),
-            )
+            if s.trigger.is_empty() {
+                return bad(
+                    "trigger",
+                    "method \"coupled\" needs at least one [[trigger]] (variable, threshold)"
+                        .into(),
+                );
+            }
         }
     }
     positive(file, "end_time", s.end_time)?;
@@ -844,6 +883,31 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
                     .collect::<Vec<_>>()
                     .join(", ")
             ),
+        );
+    }
+    let body = s
+        .material
+        .iter()
+        .find(|m| material_name(m) == material)
+        .map(MaterialSection::material)
+        .expect("checked above");
+    for (k, t) in s.trigger.iter().enumerate() {
+        if body.variable(&t.variable).is_none() {
+            return bad(
+                &format!("trigger[{k}].variable"),
+                format!(
+                    "material '{material}' has no variable '{}'; it has {}",
+                    t.variable,
+                    body.variables().join(", ")
+                ),
+            );
+        }
+    }
+    non_negative(file, "coupling.d1", s.coupling.d1)?;
+    if s.coupling.d2_ratio <= 1.0 {
+        return bad(
+            "coupling.d2_ratio",
+            format!("must be more than 1, got {}", s.coupling.d2_ratio),
         );
     }
     for (k, c) in s.condition.iter().enumerate() {
@@ -1244,13 +1308,35 @@ impl Loaded {
             s.initial_temperature,
         )
         .map_err(|e| BuildError::Scenario(invalid(file, "mesh", &e.to_string())))?;
+        let rk_error = |e: crate::rk::IllConditioned| {
+            BuildError::Scenario(invalid(file, "solver.rk_support", &e.to_string()))
+        };
         let model = match s.method {
             Method::Fe => model,
-            Method::Rk | Method::Coupled => model.into_rk(s.solver.rk_support).map_err(|e| {
-                BuildError::Scenario(invalid(file, "solver.rk_support", &e.to_string()))
-            })?,
+            Method::Rk => model.into_rk(s.solver.rk_support).map_err(rk_error)?,
+            Method::Coupled => {
+                let triggers = s
+                    .trigger
+                    .iter()
+                    .map(|t| crate::coupling::Trigger {
+                        variable: t.variable.clone(),
+                        threshold: t.threshold,
+                    })
+                    .collect();
+                let zone = crate::coupling::Zone {
+                    d1: s.coupling.d1,
+                    ratio: s.coupling.d2_ratio,
+                };
+                model
+                    .into_converting(s.solver.rk_support, triggers, zone)
+                    .map_err(rk_error)?
+            }
         };
-        let state = State::new(&model, velocity)?;
+        let state = State::new(&model, velocity).map_err(|failure| match failure {
+            // Supports too small for the moment matrices: the scenario's choice of c.
+            Failure::RkSupport { error, .. } => rk_error(error),
+            other => BuildError::Failure(other),
+        })?;
         Ok((model, state))
     }
 }

@@ -139,24 +139,147 @@ pub struct Model {
     pub surface: Vec<Face>,
     /// Initial temperature (K).
     pub initial_temperature: f64,
-    /// The RK particles, when the points use RK stencils (method `rk`).
+    /// The RK particles' setup, when points are or may become RK (methods `rk`, `coupled`).
     pub rk: Option<RkSpace>,
 }
 
-/// What RK points add to a model: supports, neighbours and the coefficient ↔ nodal-value map.
+/// What RK points add to a model: supports, the initial coupling field, the triggers.
 #[derive(Clone, Debug)]
 pub struct RkSpace {
     /// The normalized support c (a = c·h).
     pub normalized_support: f64,
     /// Kernel support of every node.
     pub support: Vec<crate::rk::Support>,
-    /// The number of RK kernel neighbours of every node (the nodes whose support covers it;
-    /// 0 for FE points).
-    pub neighbours: Vec<u32>,
+    /// The coupling field R at t = 0.
+    pub coupling: Vec<f64>,
+    /// Triggers of the FE → RK conversion (none: R stays as it starts).
+    pub triggers: Vec<crate::coupling::Trigger>,
+    /// The zone a trigger converts.
+    pub zone: crate::coupling::Zone,
+}
+
+/// The stencils of the current coupling field and the map u = Λ d, for a state in which some
+/// points have R > 0. Rows are kept so that a conversion rebuilds only the points it touches.
+#[derive(Clone, Debug)]
+pub struct RkStencils {
+    /// Point and sub-cell stencils of the coupled functions.
+    pub integration: NodalIntegration,
+    point_rows: crate::integration::StencilRows,
+    subcell_rows: crate::integration::StencilRows,
+    lambda_rows: Vec<Vec<(usize, f64)>>,
     /// u = Λ d and its inverse ([`crate::transform`]).
     pub map: NodalMap,
-    /// The coupling field R the stencils and the map were built with.
-    pub coupling: Vec<f64>,
+    /// The number of RK kernel neighbours of every point with R > 0 (the nodes whose kernel
+    /// covers it; 0 for FE points).
+    pub neighbours: Vec<u32>,
+}
+
+impl RkStencils {
+    /// The stencils and map of `coupling`: FE rows where R vanishes around a point, coupled
+    /// rows elsewhere.
+    fn build(model: &Model, coupling: &[f64]) -> Result<RkStencils, crate::rk::IllConditioned> {
+        let ni = &model.integration;
+        let n = model.points();
+        let mut stencils = RkStencils {
+            integration: ni.clone(),
+            point_rows: ni.points.to_rows(),
+            subcell_rows: ni.subcells.to_rows(),
+            lambda_rows: (0..n).map(|i| vec![(i, 1.0)]).collect(),
+            map: NodalMap::new(&[]),
+            neighbours: vec![0; n],
+        };
+        let changed: Vec<usize> = (0..n).filter(|&i| coupling[i] > 0.0).collect();
+        stencils.update(model, coupling, &changed)?;
+        Ok(stencils)
+    }
+
+    /// Rebuilds the rows touched by the nodes `changed` whose R changed: the points of every
+    /// element around them (their octant faces see R), and the map rows of the nodes.
+    fn update(
+        &mut self,
+        model: &Model,
+        coupling: &[f64],
+        changed: &[usize],
+    ) -> Result<(), crate::rk::IllConditioned> {
+        let rk = model.rk.as_ref().expect("RK stencils need an RK setup");
+        let mesh = &model.mesh;
+        let adjacent = mesh.node_elements();
+        let mut touched = vec![false; mesh.nodes.len()];
+        for &k in changed {
+            for &(e, _) in &adjacent[k] {
+                for &j in &mesh.hexes[e] {
+                    touched[j] = true;
+                }
+            }
+        }
+        let points: Vec<usize> = (0..touched.len()).filter(|&i| touched[i]).collect();
+        let ni = &model.integration;
+        let rows = crate::rk::smoothed_rows(mesh, ni, &rk.support, Some(coupling), &points)?;
+        for (&i, (point, cells)) in points.iter().zip(rows) {
+            self.point_rows[i] = point;
+            let first = ni.subcell_offsets[i];
+            for (slot, cell) in cells.into_iter().enumerate() {
+                self.subcell_rows[first + slot] = cell;
+            }
+        }
+        let n = mesh.nodes.len();
+        self.integration.points = crate::integration::Stencils::from_rows(&self.point_rows, n);
+        self.integration.subcells = crate::integration::Stencils::from_rows(&self.subcell_rows, n);
+        let lambda =
+            crate::rk::nodal_value_rows(&mesh.nodes, &rk.support, Some(coupling), changed)?;
+        let kernel = crate::rk::nodal_value_rows(&mesh.nodes, &rk.support, None, changed)?;
+        for ((&k, row), kernel) in changed.iter().zip(lambda).zip(kernel) {
+            self.lambda_rows[k] = row;
+            self.neighbours[k] = kernel.len() as u32;
+        }
+        self.map = NodalMap::new(&self.lambda_rows);
+        Ok(())
+    }
+
+    /// Memory held (bytes).
+    fn bytes(&self) -> usize {
+        let rows = |r: &crate::integration::StencilRows| {
+            r.iter().map(|row| row.len() * 32 + 24).sum::<usize>()
+        };
+        self.integration.points.bytes()
+            + self.integration.subcells.bytes()
+            + rows(&self.point_rows)
+            + rows(&self.subcell_rows)
+            + self
+                .lambda_rows
+                .iter()
+                .map(|r| r.len() * 16 + 24)
+                .sum::<usize>()
+            + self.map.bytes()
+            + self.neighbours.len() * 4
+    }
+}
+
+/// A trigger that fired: the conversion of a point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Conversion {
+    /// Simulated time (s).
+    pub time: f64,
+    /// The point.
+    pub point: usize,
+    /// The trigger's variable.
+    pub variable: String,
+    /// Its value at the point.
+    pub value: f64,
+}
+
+impl Coefficients {
+    /// Coefficients of the reference configuration at rest (to be synchronized).
+    fn new(model: &Model) -> Coefficients {
+        let n = model.points();
+        Coefficients {
+            x: model.mesh.nodes.clone(),
+            v: vec![Vec3::zeros(); n],
+            nodal_internal: vec![Vec3::zeros(); n],
+            iterations: [0; 2],
+            total_iterations: 0,
+        }
+    }
 }
 
 /// RK coefficients of the motion (x = Λ dₓ, v = Λ dᵥ) and the last nodal internal force, the
@@ -199,6 +322,14 @@ pub enum Failure {
         part: &'static str,
         /// Its determinant.
         det: f64,
+    },
+    /// RK shape functions could not be built for a converting point.
+    #[error("at t = {time:.6e} s: {error}")]
+    RkSupport {
+        /// Simulated time (s).
+        time: f64,
+        /// The moment matrix that failed.
+        error: crate::rk::IllConditioned,
     },
     /// The map between RK coefficients and nodal values could not be inverted.
     #[error("at t = {time:.6e} s: {error}")]
@@ -401,8 +532,14 @@ pub struct State {
     pub contact_energy: f64,
     /// Total energy at the start (J).
     pub initial_energy: f64,
-    /// RK coefficients of the motion, for RK points.
+    /// RK coefficients of the motion, once some point has R > 0.
     pub coefficients: Option<Coefficients>,
+    /// Stencils and map of the current coupling field, once some point has R > 0.
+    pub rk: Option<RkStencils>,
+    /// Points whose trigger has fired.
+    pub fired: Vec<bool>,
+    /// Every conversion so far, in order.
+    pub conversions: Vec<Conversion>,
 }
 
 impl Model {
@@ -489,7 +626,7 @@ impl Model {
             + size_of_val(&self.element_volume[..])
             + size_of_val(&self.element_wave_modulus[..])
             + self.rk.as_ref().map_or(0, |rk| {
-                rk.map.bytes() + size_of_val(&rk.support[..]) + size_of_val(&rk.neighbours[..])
+                size_of_val(&rk.support[..]) + size_of_val(&rk.coupling[..])
             })
     }
 
@@ -500,34 +637,38 @@ impl Model {
         self.into_coupled(c, vec![1.0; n])
     }
 
-    /// The same model with points that blend FE and RK by the fixed coupling field
-    /// `coupling` (R per node, 0 = FE, 1 = RK): stencils of the coupled functions
-    /// Φ_J = (1 − R) N_J + R φ_J smoothed over the nodal domains and sub-cells, and the map
-    /// Λ_IJ = Φ_J(X_I) between coefficients and nodal values.
+    /// The same model with FE → RK conversion by `triggers` (R starts at 0), zone `zone`.
+    pub fn into_converting(
+        self,
+        c: f64,
+        triggers: Vec<crate::coupling::Trigger>,
+        zone: crate::coupling::Zone,
+    ) -> Result<Model, crate::rk::IllConditioned> {
+        let n = self.points();
+        let mut model = self.into_coupled(c, vec![0.0; n])?;
+        if let Some(rk) = &mut model.rk {
+            rk.triggers = triggers;
+            rk.zone = zone;
+        }
+        Ok(model)
+    }
+
+    /// The same model with points that blend FE and RK by the coupling field `coupling` at
+    /// t = 0 (R per node, 0 = FE, 1 = RK): the state builds the stencils of the coupled
+    /// functions Φ_J = (1 − R) N_J + R φ_J smoothed over the nodal domains and sub-cells, and
+    /// the map Λ_IJ = Φ_J(X_I) between coefficients and nodal values.
     pub fn into_coupled(
         mut self,
         c: f64,
         coupling: Vec<f64>,
     ) -> Result<Model, crate::rk::IllConditioned> {
         let support = crate::rk::supports(&self.mesh, c)?;
-        let field = Some(coupling.as_slice());
-        self.integration = self
-            .integration
-            .with_rk_stencils(&self.mesh, &support, field)?;
-        let rows = crate::rk::nodal_values(&self.mesh.nodes, &support, field)?;
-        let map = NodalMap::new(&rows);
-        // RK neighbours: the nodes whose kernel covers each node (0 for FE points).
-        let neighbours = crate::rk::nodal_values(&self.mesh.nodes, &support, None)?
-            .iter()
-            .zip(&coupling)
-            .map(|(row, &r)| if r > 0.0 { row.len() as u32 } else { 0 })
-            .collect();
         self.rk = Some(RkSpace {
             normalized_support: c,
-            neighbours,
             support,
-            map,
             coupling,
+            triggers: Vec::new(),
+            zone: crate::coupling::Zone::default(),
         });
         Ok(self)
     }
@@ -567,14 +708,18 @@ impl State {
             external_work: 0.0,
             contact_energy: 0.0,
             initial_energy: 0.0,
-            coefficients: model.rk.as_ref().map(|_| Coefficients {
-                x: model.mesh.nodes.clone(),
-                v: vec![Vec3::zeros(); n],
-                nodal_internal: vec![Vec3::zeros(); n],
-                iterations: [0; 2],
-                total_iterations: 0,
-            }),
+            coefficients: None,
+            rk: None,
+            fired: vec![false; n],
+            conversions: Vec::new(),
         };
+        if state.coupling.iter().any(|&r| r > 0.0) {
+            state.rk = Some(
+                RkStencils::build(model, &state.coupling)
+                    .map_err(|error| Failure::RkSupport { time: 0.0, error })?,
+            );
+            state.coefficients = Some(Coefficients::new(model));
+        }
         apply_kinematic(model, &mut state, 0.0, None);
         state.sync_coefficients(model)?;
         compute_forces(model, &mut state, 0.0)?;
@@ -625,6 +770,7 @@ impl State {
             + size_of_val(&self.external[..])
             + size_of_val(&self.subcell_stress[..])
             + size_of_val(&self.subcell_tensor[..])
+            + self.rk.as_ref().map_or(0, RkStencils::bytes)
             + self.coefficients.as_ref().map_or(0, |c| {
                 size_of_val(&c.x[..]) + size_of_val(&c.v[..]) + size_of_val(&c.nodal_internal[..])
             })
@@ -633,7 +779,7 @@ impl State {
     /// Solves for the RK coefficients of the current nodal positions and velocities (nothing
     /// to do for FE points): dₓ = X + Λ⁻¹(x − X), dᵥ = Λ⁻¹ v.
     pub fn sync_coefficients(&mut self, model: &Model) -> Result<(), Failure> {
-        let (Some(rk), Some(c)) = (&model.rk, &mut self.coefficients) else {
+        let (Some(rk), Some(c)) = (&self.rk, &mut self.coefficients) else {
             return Ok(());
         };
         let time = self.time;
@@ -725,7 +871,7 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
         .par_iter_mut()
         .zip(state.v.par_iter())
         .for_each(|(x, v)| *x += dt * v);
-    if let (Some(rk), Some(c)) = (&model.rk, &mut state.coefficients) {
+    if let (Some(rk), Some(c)) = (&state.rk, &mut state.coefficients) {
         c.iterations[0] = rk
             .map
             .solve(&state.v, &mut c.v)
@@ -741,6 +887,7 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
     state.time += dt;
     state.step += 1;
     compute_forces(model, state, dt)?;
+    convert(model, state)?;
     let (dt_new, limiter) = stable_time_step(model, state)?;
     let limit = model.controls.min_time_step_ratio * state.dt_first;
     if dt_new < limit {
@@ -755,6 +902,76 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
     state.dt = dt_new;
     state.dt_limiter = limiter;
     Ok(())
+}
+
+/// Fires the triggers of the points whose state reached them (in point order), opens their
+/// conversion zones in R (DESIGN §2.4, [`crate::coupling`]), rebuilds the stencils and the map
+/// of the points touched, brings the coefficients in line with the unchanged nodal motion,
+/// and re-evaluates the forces at the current state. Stresses and state variables are kept.
+fn convert(model: &Model, state: &mut State) -> Result<(), Failure> {
+    let Some(rk) = &model.rk else {
+        return Ok(());
+    };
+    if rk.triggers.is_empty() {
+        return Ok(());
+    }
+    let fired: Vec<(usize, usize, f64)> = (0..model.points())
+        .into_par_iter()
+        .filter(|&i| !state.fired[i])
+        .filter_map(|i| {
+            rk.triggers.iter().enumerate().find_map(|(t, trigger)| {
+                state
+                    .variable(model, i, &trigger.variable)
+                    .filter(|&value| value >= trigger.threshold)
+                    .map(|value| (i, t, value))
+            })
+        })
+        .collect();
+    if fired.is_empty() {
+        return Ok(());
+    }
+    let nodes = &model.mesh.nodes;
+    let mut changed = Vec::new();
+    for &(i, t, value) in &fired {
+        state.fired[i] = true;
+        state.conversions.push(Conversion {
+            time: state.time,
+            point: i,
+            variable: rk.triggers[t].variable.clone(),
+            value,
+        });
+        let d1 = rk.zone.d1.max(rk.support[i].radius);
+        let d2 = rk.zone.ratio * d1;
+        let near: Vec<usize> = (0..nodes.len())
+            .filter(|&k| (nodes[k] - nodes[i]).norm() < d2)
+            .collect();
+        changed.extend(crate::coupling::open_zone(
+            nodes,
+            nodes[i],
+            d1,
+            d2,
+            &near,
+            &mut state.coupling,
+        ));
+    }
+    if changed.is_empty() {
+        return Ok(());
+    }
+    changed.sort_unstable();
+    changed.dedup();
+    let time = state.time;
+    let failed = |error| Failure::RkSupport { time, error };
+    match &mut state.rk {
+        Some(stencils) => stencils
+            .update(model, &state.coupling, &changed)
+            .map_err(failed)?,
+        None => state.rk = Some(RkStencils::build(model, &state.coupling).map_err(failed)?),
+    }
+    if state.coefficients.is_none() {
+        state.coefficients = Some(Coefficients::new(model));
+    }
+    state.sync_coefficients(model)?;
+    compute_forces(model, state, 0.0)
 }
 
 /// Overwrites the prescribed velocity components at time `t`. With `work`, adds the work of
@@ -785,7 +1002,10 @@ fn apply_kinematic(
 /// Updates stresses from the motion over the last step `dt` (none for dt = 0) and computes
 /// the net forces at the current positions.
 pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), Failure> {
-    let ni = &model.integration;
+    let ni = state
+        .rk
+        .as_ref()
+        .map_or(&model.integration, |rk| &rk.integration);
     let alpha = model.controls.stabilization;
     let (c_l, c_q) = (model.controls.bulk_linear, model.controls.bulk_quadratic);
     let (x, v) = match &state.coefficients {
@@ -818,7 +1038,9 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                 let volume = ni.volume[i];
                 let range = ni.subcell_offsets[i]..ni.subcell_offsets[i + 1];
                 let (lambda, mu) = material.elastic().lame();
-                let mut q = 0.0;
+                // Without a step (t = 0, or forces re-evaluated after a conversion) the stress,
+                // the bulk viscosity and the work increments stay as they are.
+                let mut q = if dt > 0.0 { 0.0 } else { work.q };
                 let mut cap = None;
                 let mut rotation_and_rate = None;
                 let mut increments = [0.0; 3];
@@ -888,10 +1110,12 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                     subcell_tensor[slot] = (vk * det) * *tau * fk_inv.transpose();
                     subcell_sum += vk * *tau;
                 }
-                work.internal += increments[0];
-                work.stabilization += increments[1];
-                work.viscous += increments[2];
-                work.last = increments;
+                if dt > 0.0 {
+                    work.internal += increments[0];
+                    work.stabilization += increments[1];
+                    work.viscous += increments[2];
+                    work.last = increments;
+                }
                 let sigma_total = *sigma - Mat3::identity() * q;
                 work.tensor = det * (volume * sigma_total - subcell_sum) * f_inv_t;
             },
@@ -934,7 +1158,7 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
             + ni.subcells.gather(j, |row| subcell_tensor[row])
     };
     let external = &state.external;
-    match (&model.rk, &mut state.coefficients) {
+    match (&state.rk, &mut state.coefficients) {
         (Some(rk), Some(c)) => {
             let coefficient_force: Vec<Vec3> = (0..state.force.len())
                 .into_par_iter()

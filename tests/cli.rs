@@ -104,12 +104,29 @@ fn a_bad_override_is_validated_like_the_file() {
     );
 }
 
+/// A coupled run needs a trigger, and a trigger must name a variable the material has: both
+/// are load-time errors naming the field.
 #[test]
-fn methods_not_yet_built_are_refused_with_a_reason() {
+fn coupled_runs_need_triggers_on_variables_the_material_has() {
     let (code, _, err) = kcview(&["check", "taylor-bar", "--set", "method=\"coupled\""]);
     assert_clean_failure(code, &err);
     assert!(
-        err.contains("method") && err.contains("not implemented yet"),
+        err.contains("trigger") && err.contains("at least one"),
+        "{err}"
+    );
+    let (code, _, err) = kcview(&[
+        "check",
+        "taylor-bar",
+        "--set",
+        "method=\"coupled\"",
+        "--set",
+        "trigger=[{variable=\"damage\", threshold=0.5}]",
+    ]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains("trigger[0].variable")
+            && err.contains("no variable 'damage'")
+            && err.contains("plastic_strain"),
         "{err}"
     );
 }

@@ -223,13 +223,17 @@ fn rigid_rotation_creates_no_stress() {
 /// bit-identical positions, velocities, RK coefficients, stresses, histories and energies on
 /// 1 thread and on each of `threads`.
 fn assert_thread_independent(method: &str, threads: &[usize]) {
-    let overrides = [
+    let mut overrides = [
         "end_time=10e-6",
         "mesh.radial_divisions=10",
         "mesh.axial_divisions=50",
         &format!("method=\"{method}\""),
     ]
-    .map(String::from);
+    .map(String::from)
+    .to_vec();
+    if method == "coupled" {
+        overrides.push(TRIGGER.to_string());
+    }
     let loaded = scenario::load("taylor-bar", &overrides).unwrap();
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -259,6 +263,12 @@ fn assert_thread_independent(method: &str, threads: &[usize]) {
     };
     let (a, ea) = run(1);
     assert!(a.step > 100);
+    if method == "coupled" {
+        assert!(
+            !a.conversions.is_empty(),
+            "the trigger fires within the run"
+        );
+    }
     for &threads in threads {
         let (b, eb) = run(threads);
         assert_eq!(
@@ -273,6 +283,15 @@ fn assert_thread_independent(method: &str, threads: &[usize]) {
                 .as_ref()
                 .map(|c| (bits(&c.x), bits(&c.v), c.iterations))
         };
+        assert_eq!(
+            a.coupling.iter().map(|r| r.to_bits()).collect::<Vec<_>>(),
+            b.coupling.iter().map(|r| r.to_bits()).collect::<Vec<_>>(),
+            "{threads} threads: coupling field"
+        );
+        assert_eq!(
+            a.conversions, b.conversions,
+            "{threads} threads: conversions"
+        );
         assert_eq!(
             coefficients(&a),
             coefficients(&b),
@@ -308,6 +327,86 @@ fn one_two_and_three_threads_are_bit_identical() {
 #[test]
 fn rk_one_and_two_threads_are_bit_identical() {
     assert_thread_independent("rk", &[2]);
+}
+
+/// Determinism of the FE → RK conversion (triggers, zones, rebuilt stencils): 1 and 2 threads
+/// are bit-identical, the coupling field and the conversions included.
+#[test]
+fn coupled_one_and_two_threads_are_bit_identical() {
+    assert_thread_independent("coupled", &[2]);
+}
+
+/// The trigger of the coupled Taylor-bar tests: effective plastic strain 0.5.
+const TRIGGER: &str = "trigger=[{variable=\"plastic_strain\", threshold=0.5}]";
+
+/// Coupled Taylor bar (trigger on ε̄ᵖ ≥ 0.5), 8 × 80 divisions: final length 21.4 mm ± 3 %,
+/// energy balance error below 1 %, and the trigger converts part, not all, of the bar.
+#[test]
+fn coupled_taylor_bar_final_length() {
+    let overrides = [
+        "method=\"coupled\"",
+        TRIGGER,
+        "mesh.radial_divisions=8",
+        "mesh.axial_divisions=80",
+    ]
+    .map(String::from);
+    let loaded = scenario::load("taylor-bar", &overrides).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let (outcome, error) = run_to_end(&loaded, &model, &mut state, |_| {});
+    assert_eq!(outcome, Outcome::Completed);
+    let length = state.x.iter().map(|x| x.z).fold(f64::MIN, f64::max);
+    let converted =
+        state.coupling.iter().filter(|&&r| r == 1.0).count() as f64 / model.points() as f64;
+    println!(
+        "coupled taylor bar: final length {:.3} mm, {} conversions, {:.1} % of the points RK, energy error {error:.2e}",
+        length * 1e3,
+        state.conversions.len(),
+        100.0 * converted
+    );
+    assert!(
+        (length / 21.4e-3 - 1.0).abs() < 0.03,
+        "final length {} mm",
+        length * 1e3
+    );
+    assert!(error < 0.01, "energy balance error {error:e}");
+    assert!(converted > 0.0 && converted < 1.0, "converted {converted}");
+}
+
+/// A coupled run whose trigger never fires is the FE run, bit for bit: one code path.
+#[test]
+fn coupled_without_conversion_is_fe() {
+    let base = [
+        "end_time=10e-6",
+        "mesh.radial_divisions=4",
+        "mesh.axial_divisions=40",
+    ];
+    let run = |extra: &[&str]| {
+        let overrides: Vec<String> = base.iter().chain(extra).map(|s| s.to_string()).collect();
+        let loaded = scenario::load("taylor-bar", &overrides).unwrap();
+        let (model, mut state) = loaded.build().unwrap();
+        let (outcome, _) = run_to_end(&loaded, &model, &mut state, |_| {});
+        assert_eq!(outcome, Outcome::Completed);
+        state
+    };
+    let fe = run(&[]);
+    let coupled = run(&[
+        "method=\"coupled\"",
+        "trigger=[{variable=\"plastic_strain\", threshold=1e9}]",
+    ]);
+    assert!(coupled.conversions.is_empty() && coupled.rk.is_none());
+    assert_eq!(fe.step, coupled.step);
+    let bits = |s: &State| {
+        s.x.iter()
+            .chain(&s.v)
+            .flat_map(|x| x.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+            .chain(
+                s.stress
+                    .iter()
+                    .flat_map(|m| m.iter().map(|c| c.to_bits()).collect::<Vec<_>>()),
+            )
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&fe), bits(&coupled));
 }
 
 /// Free elastic vibration (DESIGN §2.7): a free block set vibrating in its lowest axial mode
