@@ -252,6 +252,7 @@ pub fn run_scenario(
             let start = Instant::now();
             let mut max_error: f64 = 0.0;
             let mut history = History::default();
+            let converting = model.rk.as_ref().is_some_and(|rk| !rk.triggers.is_empty());
             let outcome = pool.install(|| {
                 drive(
                     &model,
@@ -262,7 +263,7 @@ pub fn run_scenario(
                     |event| match event {
                         Event::Sample(s, e, balance) => {
                             max_error = balance.max_error();
-                            push_sample(&mut history, s, e, balance.last_error());
+                            push_sample(&mut history, s, e, balance.last_error(), converting);
                         }
                         Event::Frame(s) => {
                             let frame = make_frame(&model, s, std::mem::take(&mut history));
@@ -392,7 +393,16 @@ fn progress_bar() -> indicatif::ProgressBar {
     bar
 }
 
-fn push_sample(history: &mut History, state: &State, e: &Energies, balance_error: f64) {
+/// Appends one sample of the energies and the time step, and for a converting run the
+/// fractions of points with R = 1 (`coupling/rk_fraction`) and with R > 0
+/// (`coupling/coupled_fraction`).
+fn push_sample(
+    history: &mut History,
+    state: &State,
+    e: &Energies,
+    balance_error: f64,
+    converting: bool,
+) {
     let values = [
         e.kinetic,
         e.internal,
@@ -409,6 +419,11 @@ fn push_sample(history: &mut History, state: &State, e: &Energies, balance_error
             .map(|s| (format!("energy/{s}"), Vec::new()))
             .chain(std::iter::once(("dt".to_string(), Vec::new())))
             .collect();
+        if converting {
+            for name in ["coupling/rk_fraction", "coupling/coupled_fraction"] {
+                history.series.push((name.to_string(), Vec::new()));
+            }
+        }
     }
     history.steps.push(state.step as i64);
     history.times.push(state.time);
@@ -416,6 +431,13 @@ fn push_sample(history: &mut History, state: &State, e: &Energies, balance_error
         history.series[k].1.push(*v);
     }
     history.series[values.len()].1.push(state.dt);
+    if converting {
+        let n = state.coupling.len().max(1) as f64;
+        let full = state.coupling.iter().filter(|&&r| r == 1.0).count() as f64 / n;
+        let partial = state.coupling.iter().filter(|&&r| r > 0.0).count() as f64 / n;
+        history.series[values.len() + 1].1.push(full);
+        history.series[values.len() + 2].1.push(partial);
+    }
 }
 
 /// An output frame of the current state.
