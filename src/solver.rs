@@ -915,15 +915,27 @@ fn convert(model: &Model, state: &mut State) -> Result<(), Failure> {
     if rk.triggers.is_empty() {
         return Ok(());
     }
+    // The history slot of each trigger's variable in each material, looked up once.
+    let slots: Vec<Vec<Option<usize>>> = rk
+        .triggers
+        .iter()
+        .map(|t| {
+            model
+                .materials
+                .iter()
+                .map(|m| m.variable(&t.variable))
+                .collect()
+        })
+        .collect();
+    let stride = model.history_stride;
     let fired: Vec<(usize, usize, f64)> = (0..model.points())
         .into_par_iter()
         .filter(|&i| !state.fired[i])
         .filter_map(|i| {
+            let material = model.point_material[i] as usize;
             rk.triggers.iter().enumerate().find_map(|(t, trigger)| {
-                state
-                    .variable(model, i, &trigger.variable)
-                    .filter(|&value| value >= trigger.threshold)
-                    .map(|value| (i, t, value))
+                let value = state.history[i * stride + slots[t][material]?];
+                (value >= trigger.threshold).then_some((i, t, value))
             })
         })
         .collect();
@@ -1230,7 +1242,7 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, Limiter), 
         .enumerate()
         .map(|(e, hex)| {
             let coupling = hex.iter().map(|&i| state.coupling[i]).fold(1.0, f64::min);
-            if coupling == 1.0 && model.rk.is_some() {
+            if coupling == 1.0 && state.rk.is_some() {
                 // Only RK particles: their own step below, the element is not needed.
                 return (f64::INFINITY, e, 0.0);
             }
@@ -1259,7 +1271,7 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, Limiter), 
         });
     }
     let mut limit = (dt, Limiter::Element(element));
-    if model.rk.is_some() {
+    if state.rk.is_some() {
         let (dt_point, point) = state
             .points
             .par_iter()

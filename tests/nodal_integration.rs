@@ -222,15 +222,23 @@ fn rk_patch_test_constant_strain() {
 fn rk_galerkin_patch_test() {
     for distortion in [0.0, 0.15] {
         let model = rk_model(block(5, distortion, 11), kcview::rk::DEFAULT_SUPPORT);
-        let (internal, piola) = linear_field_forces(&model);
-        let support = &model.rk.as_ref().unwrap().support;
-        let boundary: Vec<Vec3> = kcview::rk::boundary_integrals(&model.mesh, support, None)
+        assert_coupled_galerkin(&model, &format!("distortion {distortion}"));
+    }
+}
+
+/// The Galerkin patch test of a model with RK (or coupled) points: for a linear field the
+/// force on every coefficient equals P ∮ Φ_J n dA, Φ_J the coupled functions of the model's
+/// coupling field, to 1e-10 of the largest.
+fn assert_coupled_galerkin(model: &kcview::solver::Model, label: &str) {
+    let (internal, piola) = linear_field_forces(model);
+    let rk = model.rk.as_ref().unwrap();
+    let boundary: Vec<Vec3> =
+        kcview::rk::boundary_integrals(&model.mesh, &rk.support, Some(&rk.coupling))
             .unwrap()
             .iter()
             .map(|b| piola * b)
             .collect();
-        assert_galerkin(&internal, &boundary, &format!("distortion {distortion}"));
-    }
+    assert_galerkin(&internal, &boundary, label);
 }
 
 /// A free 4 × 4 × 4-node RK block has exactly six zero-energy modes (|λ| < 1e-8 λ_max), the
@@ -304,15 +312,7 @@ fn coupled_patch_test_constant_strain() {
 fn coupled_galerkin_patch_test() {
     for distortion in [0.0, 0.15] {
         let model = coupled_model(block(5, distortion, 11));
-        let (internal, piola) = linear_field_forces(&model);
-        let rk = model.rk.as_ref().unwrap();
-        let boundary: Vec<Vec3> =
-            kcview::rk::boundary_integrals(&model.mesh, &rk.support, Some(&rk.coupling))
-                .unwrap()
-                .iter()
-                .map(|b| piola * b)
-                .collect();
-        assert_galerkin(&internal, &boundary, &format!("distortion {distortion}"));
+        assert_coupled_galerkin(&model, &format!("distortion {distortion}"));
     }
 }
 
