@@ -159,13 +159,12 @@ pub struct RkSpace {
 }
 
 /// The stencils of the current coupling field and the map u = Λ d, for a state in which some
-/// points have R > 0. Rows are kept so that a conversion rebuilds only the points it touches.
+/// points have R > 0. A conversion rebuilds only the rows of the points it touches.
 #[derive(Clone, Debug)]
 pub struct RkStencils {
     /// Point and sub-cell stencils of the coupled functions.
     pub integration: NodalIntegration,
-    point_rows: crate::integration::StencilRows,
-    subcell_rows: crate::integration::StencilRows,
+    /// The rows of Λ.
     lambda_rows: Vec<Vec<(usize, f64)>>,
     /// u = Λ d and its inverse ([`crate::transform`]).
     pub map: NodalMap,
@@ -182,8 +181,6 @@ impl RkStencils {
         let n = model.points();
         let mut stencils = RkStencils {
             integration: ni.clone(),
-            point_rows: ni.points.to_rows(),
-            subcell_rows: ni.subcells.to_rows(),
             lambda_rows: (0..n).map(|i| vec![(i, 1.0)]).collect(),
             map: NodalMap::new(&[]),
             neighbours: vec![0; n],
@@ -215,16 +212,18 @@ impl RkStencils {
         let points: Vec<usize> = (0..touched.len()).filter(|&i| touched[i]).collect();
         let ni = &model.integration;
         let rows = crate::rk::smoothed_rows(mesh, ni, &rk.support, Some(coupling), &points)?;
+        let mut point_rows = self.integration.points.to_rows();
+        let mut subcell_rows = self.integration.subcells.to_rows();
         for (&i, (point, cells)) in points.iter().zip(rows) {
-            self.point_rows[i] = point;
+            point_rows[i] = point;
             let first = ni.subcell_offsets[i];
             for (slot, cell) in cells.into_iter().enumerate() {
-                self.subcell_rows[first + slot] = cell;
+                subcell_rows[first + slot] = cell;
             }
         }
         let n = mesh.nodes.len();
-        self.integration.points = crate::integration::Stencils::from_rows(&self.point_rows, n);
-        self.integration.subcells = crate::integration::Stencils::from_rows(&self.subcell_rows, n);
+        self.integration.points = crate::integration::Stencils::from_rows(&point_rows, n);
+        self.integration.subcells = crate::integration::Stencils::from_rows(&subcell_rows, n);
         let lambda =
             crate::rk::nodal_value_rows(&mesh.nodes, &rk.support, Some(coupling), changed)?;
         let kernel = crate::rk::nodal_value_rows(&mesh.nodes, &rk.support, None, changed)?;
@@ -238,13 +237,8 @@ impl RkStencils {
 
     /// Memory held (bytes).
     fn bytes(&self) -> usize {
-        let rows = |r: &crate::integration::StencilRows| {
-            r.iter().map(|row| row.len() * 32 + 24).sum::<usize>()
-        };
         self.integration.points.bytes()
             + self.integration.subcells.bytes()
-            + rows(&self.point_rows)
-            + rows(&self.subcell_rows)
             + self
                 .lambda_rows
                 .iter()
