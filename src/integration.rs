@@ -315,27 +315,6 @@ impl NodalIntegration {
             + size_of_val(&self.subcell_offsets[..])
             + size_of_val(&self.subcell_owner[..])
     }
-
-    /// The same points, volumes and sub-cells with the stencils of the coupled functions
-    /// Φ_J = (1 − R) N_J + R φ_J in place of the FE ones ([`crate::rk::smoothed_stencils`];
-    /// R ≡ 1, pure RK, without a coupling field); `support[J]` is node J's kernel support.
-    pub fn with_rk_stencils(
-        &self,
-        mesh: &Mesh,
-        support: &[crate::rk::Support],
-        coupling: Option<&[f64]>,
-    ) -> Result<NodalIntegration, crate::rk::IllConditioned> {
-        let (points, subcells) = crate::rk::smoothed_stencils(mesh, self, support, coupling)?;
-        let n = mesh.nodes.len();
-        Ok(NodalIntegration {
-            volume: self.volume.clone(),
-            points: Stencils::from_rows(&points, n),
-            subcells: Stencils::from_rows(&subcells, n),
-            subcell_volume: self.subcell_volume.clone(),
-            subcell_offsets: self.subcell_offsets.clone(),
-            subcell_owner: self.subcell_owner.clone(),
-        })
-    }
 }
 
 #[cfg(test)]

@@ -226,10 +226,15 @@ impl RkStencils {
         self.integration.subcells = crate::integration::Stencils::from_rows(&subcell_rows, n);
         let lambda =
             crate::rk::nodal_value_rows(&mesh.nodes, &rk.support, Some(coupling), changed)?;
-        let kernel = crate::rk::nodal_value_rows(&mesh.nodes, &rk.support, None, changed)?;
-        for ((&k, row), kernel) in changed.iter().zip(lambda).zip(kernel) {
+        for (&k, row) in changed.iter().zip(lambda) {
+            // For R > 0 the row holds exactly the kernel neighbours (the node's own entry is
+            // one of them).
+            self.neighbours[k] = if coupling[k] > 0.0 {
+                row.len() as u32
+            } else {
+                0
+            };
             self.lambda_rows[k] = row;
-            self.neighbours[k] = kernel.len() as u32;
         }
         self.map = NodalMap::new(&self.lambda_rows);
         Ok(())

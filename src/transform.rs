@@ -138,15 +138,6 @@ impl NodalMap {
         }
     }
 
-    /// Number of non-zero entries of each row (the RK neighbours of each node).
-    pub fn row_lengths(&self) -> Vec<u32> {
-        self.lambda
-            .offsets
-            .windows(2)
-            .map(|w| (w[1] - w[0]) as u32)
-            .collect()
-    }
-
     /// Memory held (bytes).
     pub fn bytes(&self) -> usize {
         self.lambda.bytes() + self.lambda_t.bytes() + self.inverse_diagonal.len() * 8
