@@ -173,6 +173,13 @@ impl Stencils {
             + size_of_val(&self.by_node_entries[..])
     }
 
+    /// The rows whose stencil holds node J, in increasing order.
+    pub fn rows_using(&self, node: usize) -> impl Iterator<Item = usize> + '_ {
+        self.by_node_rows[self.by_node_offsets[node]..self.by_node_offsets[node + 1]]
+            .iter()
+            .map(|&r| r as usize)
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.offsets.len() - 1

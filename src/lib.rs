@@ -13,6 +13,7 @@
 pub mod bc;
 pub mod coupling;
 pub mod fe;
+pub mod fracture;
 pub mod integration;
 pub mod material;
 pub mod mesh;

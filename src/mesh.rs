@@ -140,20 +140,33 @@ impl Mesh {
     /// The faces that belong to exactly one element, in a deterministic order (by element,
     /// then local face).
     pub fn boundary_faces(&self) -> Vec<Face> {
+        self.boundary_faces_of(|_| true)
+    }
+
+    /// The faces that belong to exactly one of the elements `keep` accepts, in the order of
+    /// [`Mesh::boundary_faces`].
+    pub fn boundary_faces_of(&self, keep: impl Fn(usize) -> bool) -> Vec<Face> {
         let key = |f: &Face| {
             let mut k = *f;
             k.sort_unstable();
             k
         };
+        let kept = || {
+            self.hexes
+                .iter()
+                .enumerate()
+                .filter(|&(e, _)| keep(e))
+                .map(|(_, hex)| hex)
+        };
         let mut count: HashMap<[usize; 4], u32> = HashMap::new();
-        for hex in &self.hexes {
+        for hex in kept() {
             for local in HEX_FACES {
                 let face = local.map(|a| hex[a]);
                 *count.entry(key(&face)).or_insert(0) += 1;
             }
         }
         let mut faces = Vec::new();
-        for hex in &self.hexes {
+        for hex in kept() {
             for local in HEX_FACES {
                 let face = local.map(|a| hex[a]);
                 if count[&key(&face)] == 1 {

@@ -6,6 +6,9 @@ use crate::solver::{Model, State};
 /// The per-point fields of a frame, in recording order.
 ///
 /// - `R`: coupling field (0 = FE, 1 = RK)
+/// - `fragment`: the id of the point's fragment (its smallest point index,
+///   [`crate::fracture`])
+/// - `failure`: 0 intact, 1 failed, 2 eroded
 /// - `plastic_strain`: effective plastic strain ε̄ᵖ (0 for materials without it)
 /// - `temperature`: temperature (K; the initial temperature for materials without heating)
 /// - `pressure`: p = −tr σ / 3 (Pa, positive in compression)
@@ -17,6 +20,8 @@ use crate::solver::{Model, State};
 /// - `rk_neighbours`: the number of nodes whose RK kernel covers the point (0 for FE points)
 pub const FIELDS: &[&str] = &[
     "R",
+    "fragment",
+    "failure",
     "plastic_strain",
     "temperature",
     "pressure",
@@ -27,12 +32,24 @@ pub const FIELDS: &[&str] = &[
     "rk_neighbours",
 ];
 
-/// The value of field `name` (one of [`FIELDS`]) at every point, as f32 for the viewer.
-pub fn point_field(model: &Model, state: &State, name: &str) -> Vec<f32> {
+/// Fields drawn by category rather than by value.
+pub const CATEGORICAL_FIELDS: &[&str] = &["fragment"];
+
+/// The value of field `name` (one of [`FIELDS`]) at every point, as f32 for the viewer;
+/// `fragment_of` is the fragment id of every point ([`State::fragments`]).
+pub fn point_field(model: &Model, state: &State, fragment_of: &[usize], name: &str) -> Vec<f32> {
     let n = model.points();
     (0..n)
         .map(|i| {
             let v = match name {
+                "fragment" => fragment_of[i] as f64,
+                "failure" => state.links.as_ref().map_or(0.0, |l| {
+                    if l.eroded[i] {
+                        2.0
+                    } else {
+                        f64::from(u8::from(l.failed[i]))
+                    }
+                }),
                 "R" => state.coupling[i],
                 "plastic_strain" => state.variable(model, i, "plastic_strain").unwrap_or(0.0),
                 "temperature" => state
@@ -47,8 +64,9 @@ pub fn point_field(model: &Model, state: &State, name: &str) -> Vec<f32> {
                     _ => 0.0,
                 },
                 "rk_neighbours" => state
-                    .rk
+                    .stencils
                     .as_ref()
+                    .and_then(|s| s.rk.as_ref())
                     .map_or(0.0, |rk| f64::from(rk.neighbours[i])),
                 _ => f64::NAN,
             };

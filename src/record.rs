@@ -15,7 +15,11 @@
 //! | `world/points` | `Points3D`: positions and colours per frame, radii and class ids static; a `Sim` archetype with one f32 component per field (`Sim:R`, `Sim:plastic_strain`, ...); one colour variant per extra colour field (`PlasticStrainColors:colors`, ...) |
 //! | `world/fe_surface` | `Mesh3D`: triangle indices static; vertex positions (all points) and vertex colours per frame |
 //! | `world/rigid/wall_{i}` | square outline (`LineStrips3D`) and a two-triangle `Mesh3D`, static |
+//! | `world/fragments` | `Points3D` per frame: one point per fragment at its centroid, radius from its mass, in its fragment colour, labelled with id and mass |
+//! | `events` | `TextLog`: conversion, failure and erosion events, each at its own simulated time |
 //! | `metrics/<suffix>` | `Scalars` sent in columns; `SeriesLines` style (static) for `metrics/energy/*` |
+//! | `metrics/fragments/count` | `Scalars`: the number of fragments, per frame |
+//! | `metrics/fragments/mass_histogram` | `BarChart` per frame: fragments per decade of mass over the body's, m/M ≤ 1e-5, (1e-5, 1e-4], …, (0.1, 1] |
 //! | `scenario` | the scenario TOML, static `TextDocument` (plain text) |
 //! | `run/metadata` | run metadata as a markdown table, static `TextDocument`, re-logged on finish |
 //!
@@ -26,7 +30,9 @@
 //! `[running min, running max]` over all finite values of every frame received so far
 //! (frame 0 included): the range only ever widens, so a colour means the same value for the
 //! rest of the run once the extremes have been reached, and early frames are not washed out
-//! by later extremes. Non-finite values are drawn grey. The first field of
+//! by later extremes. Non-finite values are drawn grey. Fields in
+//! [`Setup::categorical_fields`] (the fragment id) are drawn by category instead: each value
+//! gets its own hue ([`category_color`]). The first field of
 //! [`Setup::color_fields`] colours `world/points` and `world/fe_surface`; every other colour
 //! field is logged as a colour variant on `world/points` (4 bytes per point and frame) and gets
 //! its own 3D view in the blueprint (points only, the surface mesh would hide them).
@@ -49,18 +55,19 @@ use std::time::{Duration, Instant};
 use crossbeam::channel::Receiver;
 use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{
-    Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial3DView, Tabs,
-    TextDocumentView, TimePanel, TimeSeriesView, Vertical, Visualizer, VisualizerComponentMapping,
+    BarChartView, Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
+    Spatial3DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
+    Visualizer, VisualizerComponentMapping,
 };
 use rerun::external::arrow::array::Float32Array;
 use rerun::external::re_log_encoding::{DecodeError, DecoderApp};
 use rerun::log::{Chunk, ChunkError, LogMsg};
 use rerun::sink::{FileSink, GrpcSink, GrpcSinkConnectionState, SinkFlushError};
 use rerun::{
-    AnnotationContext, ArchetypeName, AsComponents, ComponentIdentifier, DynamicArchetype,
-    LineStrips3D, Mesh3D, Points3D, RecordingStream, RecordingStreamBuilder, RecordingStreamError,
-    Rgba32, Scalars, SerializationError, SeriesLines, TextDocument, TimeColumn, TimelineName,
-    ViewCoordinates,
+    AnnotationContext, ArchetypeName, AsComponents, BarChart, ComponentIdentifier,
+    DynamicArchetype, LineStrips3D, Mesh3D, Points3D, RecordingStream, RecordingStreamBuilder,
+    RecordingStreamError, Rgba32, Scalars, SerializationError, SeriesLines, TextDocument, TextLog,
+    TimeColumn, TimelineName, ViewCoordinates,
 };
 
 /// Root of everything drawn in 3D.
@@ -69,6 +76,14 @@ pub const WORLD_PATH: &str = "world";
 pub const POINTS_PATH: &str = "world/points";
 /// FE boundary surface mesh.
 pub const FE_SURFACE_PATH: &str = "world/fe_surface";
+/// Fragment centroids.
+pub const FRAGMENTS_PATH: &str = "world/fragments";
+/// Conversion, failure and erosion events.
+pub const EVENTS_PATH: &str = "events";
+/// The number of fragments.
+pub const FRAGMENT_COUNT_PATH: &str = "metrics/fragments/count";
+/// Fragments per decade of mass.
+pub const FRAGMENT_HISTOGRAM_PATH: &str = "metrics/fragments/mass_histogram";
 /// Parent of the rigid walls `world/rigid/wall_{i}`.
 pub const RIGID_PATH: &str = "world/rigid";
 /// Parent of every scalar time series.
@@ -139,6 +154,10 @@ pub struct Setup {
     pub walls: Vec<Wall>,
     /// Names of fields (in [`Frame::fields`]) offered as colourings; the first is the default.
     pub color_fields: Vec<String>,
+    /// Colour fields drawn by category (one hue per value) rather than by the turbo map.
+    pub categorical_fields: Vec<String>,
+    /// Mass of the body (kg), the scale of the fragment-mass histogram.
+    pub body_mass: f64,
     /// Names of the series under `metrics/energy/*` (blueprint and `SeriesLines` styling).
     pub energy_series: Vec<String>,
 }
@@ -157,6 +176,25 @@ pub struct Frame {
     pub fields: Vec<(String, Vec<f32>)>,
     /// Scalar samples since the previous frame.
     pub history: History,
+    /// The fragments (none: not tracked).
+    pub fragments: Vec<FragmentMark>,
+    /// Events since the previous frame: (simulated time, text).
+    pub events: Vec<(f64, String)>,
+    /// The FE surface, when it changed since the setup or the last frame that carried one.
+    pub surface_triangles: Option<Vec<[u32; 3]>>,
+}
+
+/// A fragment as drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FragmentMark {
+    /// Its id (the fragment field's value at its points).
+    pub id: u32,
+    /// Centroid.
+    pub centroid: [f32; 3],
+    /// Mass (kg).
+    pub mass: f64,
+    /// Number of points.
+    pub points: u32,
 }
 
 /// Scalar time series sampled every few steps, sent batched with each frame.
@@ -366,6 +404,7 @@ struct Recorder {
     static_len_checks: Vec<(&'static str, usize)>,
     colorings: Vec<Coloring>,
     frames: usize,
+    body_mass: f64,
 }
 
 /// One colour field: its running range and, except for the default, its variant archetype.
@@ -373,6 +412,7 @@ struct Coloring {
     field: String,
     range: ColorRange,
     variant: Option<ArchetypeName>,
+    categorical: bool,
 }
 
 impl Recorder {
@@ -405,6 +445,7 @@ impl Recorder {
                 field: field.clone(),
                 range: ColorRange::default(),
                 variant,
+                categorical: setup.categorical_fields.contains(field),
             });
         }
         let blueprint = build_blueprint(&colorings);
@@ -446,6 +487,7 @@ impl Recorder {
             ],
             colorings,
             frames: 0,
+            body_mass: setup.body_mass,
         };
         recorder.log_setup(setup)?;
         Ok(recorder)
@@ -684,6 +726,7 @@ impl Recorder {
     /// Logs one frame: points with fields and colours, surface mesh, history columns.
     fn log_frame(&mut self, frame: Frame) -> Result<(), RecordError> {
         self.validate(&frame)?;
+        let point_count = frame.positions.len();
         let step = i64::try_from(frame.step)
             .map_err(|_| self.invalid(format!("step {} does not fit in i64", frame.step)))?;
         self.rec.set_time_sequence(STEP_TIMELINE, step);
@@ -697,8 +740,20 @@ impl Recorder {
                 .find(|(name, _)| *name == coloring.field)
                 .map(|(_, values)| values.as_slice())
                 .unwrap_or_default();
-            coloring.range.extend(values);
-            colors.push(coloring.range.colors(values));
+            if coloring.categorical {
+                colors.push(
+                    values
+                        .iter()
+                        .map(|&v| {
+                            let [r, g, b] = category_color(v);
+                            Rgba32::from_rgb(r, g, b)
+                        })
+                        .collect(),
+                );
+            } else {
+                coloring.range.extend(values);
+                colors.push(coloring.range.colors(values));
+            }
         }
 
         let mut points = Points3D::update_fields().with_positions(frame.positions.iter().copied());
@@ -740,8 +795,91 @@ impl Recorder {
                 .map_err(self.log_err(FE_SURFACE_PATH))?;
         }
 
+        if let Some(triangles) = frame.surface_triangles {
+            if let Some(&bad) = triangles
+                .iter()
+                .flatten()
+                .find(|&&i| i as usize >= point_count)
+            {
+                return Err(self.invalid(format!(
+                    "surface triangle index {bad} out of range for {point_count} points at step {}",
+                    frame.step
+                )));
+            }
+            self.rec
+                .log(
+                    FE_SURFACE_PATH,
+                    &Mesh3D::update_fields().with_triangle_indices(triangles),
+                )
+                .map_err(self.log_err(FE_SURFACE_PATH))?;
+        }
+
+        if !frame.fragments.is_empty() {
+            self.log_fragments(&frame.fragments)?;
+        }
         self.log_history(frame.history)?;
+        self.log_events(frame.events, step, frame.time)?;
         self.frames += 1;
+        Ok(())
+    }
+
+    /// Logs the fragments: centroids, the count and the mass histogram.
+    fn log_fragments(&self, fragments: &[FragmentMark]) -> Result<(), RecordError> {
+        let density_scale = self.body_mass.max(f64::MIN_POSITIVE);
+        let colors = fragments.iter().map(|f| {
+            let [r, g, b] = category_color(f.id as f32);
+            Rgba32::from_rgb(r, g, b)
+        });
+        let centroids = Points3D::new(fragments.iter().map(|f| f.centroid))
+            .with_colors(colors)
+            .with_labels(
+                fragments
+                    .iter()
+                    .map(|f| format!("fragment {}: {:.3e} kg, {} points", f.id, f.mass, f.points)),
+            )
+            .with_radii(fragments.iter().map(|f| {
+                // Grows with the cube root of the mass fraction, so volume reads as mass.
+                rerun::components::Radius::new_ui_points(
+                    (2.0 + 10.0 * (f.mass / density_scale).cbrt()) as f32,
+                )
+            }));
+        self.rec
+            .log(FRAGMENTS_PATH, &centroids)
+            .map_err(self.log_err(FRAGMENTS_PATH))?;
+        self.rec
+            .log(
+                FRAGMENT_COUNT_PATH,
+                &Scalars::single(fragments.len() as f64),
+            )
+            .map_err(self.log_err(FRAGMENT_COUNT_PATH))?;
+        let histogram = mass_histogram(fragments.iter().map(|f| f.mass), self.body_mass);
+        self.rec
+            .log(
+                FRAGMENT_HISTOGRAM_PATH,
+                &BarChart::new(histogram.as_slice()),
+            )
+            .map_err(self.log_err(FRAGMENT_HISTOGRAM_PATH))
+    }
+
+    /// Logs each event at its own simulated time (and the frame's step), then restores the
+    /// frame's time.
+    fn log_events(
+        &self,
+        events: Vec<(f64, String)>,
+        step: i64,
+        time: f64,
+    ) -> Result<(), RecordError> {
+        if events.is_empty() {
+            return Ok(());
+        }
+        for (at, text) in events {
+            self.rec.set_duration_secs(SIM_TIME_TIMELINE, at);
+            self.rec
+                .log(EVENTS_PATH, &TextLog::new(text))
+                .map_err(self.log_err(EVENTS_PATH))?;
+        }
+        self.rec.set_time_sequence(STEP_TIMELINE, step);
+        self.rec.set_duration_secs(SIM_TIME_TIMELINE, time);
         Ok(())
     }
 
@@ -865,6 +1003,42 @@ const TURBO: [[u8; 3]; 33] = [
     [149, 13, 1],
     [122, 4, 3],
 ];
+
+/// The number of fragments per decade of mass over the body's mass `total`: bins
+/// m/M ≤ 1e-5, (1e-5, 1e-4], (1e-4, 1e-3], (1e-3, 1e-2], (1e-2, 0.1], (0.1, 1].
+pub fn mass_histogram(masses: impl Iterator<Item = f64>, total: f64) -> [u32; 6] {
+    const EDGES: [f64; 5] = [1e-5, 1e-4, 1e-3, 1e-2, 0.1];
+    let mut bins = [0u32; 6];
+    for m in masses {
+        let fraction = m / total;
+        bins[EDGES.iter().filter(|&&edge| fraction > edge).count()] += 1;
+    }
+    bins
+}
+
+/// A distinct colour for a category value (a fragment id): hues spaced by the golden angle,
+/// so neighbouring ids differ clearly; grey for a non-finite value.
+pub fn category_color(value: f32) -> [u8; 3] {
+    if !value.is_finite() {
+        return INVALID_COLOR;
+    }
+    let hue = (f64::from(value) * 0.618_033_988_749_895).rem_euclid(1.0) * 6.0;
+    let (saturation, brightness) = (0.75, 0.9);
+    let sector = hue.floor();
+    let f = hue - sector;
+    let p = brightness * (1.0 - saturation);
+    let q = brightness * (1.0 - saturation * f);
+    let t = brightness * (1.0 - saturation * (1.0 - f));
+    let (r, g, b) = match sector as u32 {
+        0 => (brightness, t, p),
+        1 => (q, brightness, p),
+        2 => (p, brightness, t),
+        3 => (p, q, brightness),
+        4 => (t, p, brightness),
+        _ => (brightness, p, q),
+    };
+    [r, g, b].map(|c| (c * 255.0).round() as u8)
+}
 
 /// The turbo colour map at `t` in `[0, 1]` (clamped; NaN counts as 0), as sRGB bytes.
 ///
@@ -1006,10 +1180,16 @@ fn build_blueprint(colorings: &[Coloring]) -> Blueprint {
         TextDocumentView::new("Run metadata")
             .with_origin(format!("/{RUN_METADATA_PATH}").as_str())
             .into(),
+        TextLogView::new("Events")
+            .with_origin(format!("/{EVENTS_PATH}").as_str())
+            .into(),
+        other_metrics.into(),
+        BarChartView::new("Fragment masses")
+            .with_origin(format!("/{FRAGMENT_HISTOGRAM_PATH}").as_str())
+            .into(),
         TextDocumentView::new("Scenario")
             .with_origin(format!("/{SCENARIO_PATH}").as_str())
             .into(),
-        other_metrics.into(),
     ]);
     let right =
         Vertical::new([energy.into(), dt.into(), texts.into()]).with_row_shares([2.0, 1.0, 1.2]);
@@ -1035,6 +1215,8 @@ pub struct ReadBack {
     pub frames: Vec<ReadFrame>,
     /// Entity path → `(step, value)` sorted by step, for every `Scalars` entity.
     pub scalars: BTreeMap<String, Vec<(i64, f64)>>,
+    /// Entity path → `(step, text)` in logging order, for every `TextLog` entity.
+    pub texts: BTreeMap<String, Vec<(i64, String)>>,
 }
 
 /// One `world/points` row read back.
@@ -1064,6 +1246,7 @@ pub fn read_rrd(path: &Path) -> Result<ReadBack, RecordError> {
     let step = TimelineName::from(STEP_TIMELINE);
     let positions_component = Points3D::descriptor_positions().component;
     let scalars_component = Scalars::descriptor_scalars().component;
+    let text_component = TextLog::descriptor_text().component;
     let points_path = format!("/{POINTS_PATH}");
     let mut read = ReadBack::default();
     let mut frames: BTreeMap<i64, ReadFrame> = BTreeMap::new();
@@ -1109,6 +1292,15 @@ pub fn read_rrd(path: &Path) -> Result<ReadBack, RecordError> {
                         .insert(field.clone(), slice.to_vec());
                 }
             }
+        }
+        for ((time, _), slice) in chunk
+            .iter_component_indices(step, text_component)
+            .zip(chunk.iter_slices::<String>(text_component))
+        {
+            read.texts
+                .entry(entity.clone())
+                .or_default()
+                .extend(slice.iter().map(|t| (time.as_i64(), t.to_string())));
         }
         let series = scalars.entry(entity.clone()).or_default();
         for ((time, _), slice) in chunk
@@ -1167,7 +1359,13 @@ mod tests {
                 normal: [0.0, 0.0, 1.0],
                 half_size: 1.0,
             }],
-            color_fields: vec!["R".to_owned(), "plastic_strain".to_owned()],
+            color_fields: vec![
+                "R".to_owned(),
+                "plastic_strain".to_owned(),
+                "fragment".to_owned(),
+            ],
+            categorical_fields: vec!["fragment".to_owned()],
+            body_mass: 2.0,
             energy_series: vec!["kinetic".to_owned(), "internal".to_owned()],
         }
     }
@@ -1191,7 +1389,14 @@ mod tests {
             step: (k * 5 + 4) as u64,
             time: (k * 5 + 4) as f64 * 1e-7,
             positions,
-            fields: vec![("R".to_owned(), r), ("plastic_strain".to_owned(), ep)],
+            fields: vec![
+                ("R".to_owned(), r),
+                ("plastic_strain".to_owned(), ep),
+                (
+                    "fragment".to_owned(),
+                    (0..N).map(|i| (i * k / N) as f32).collect(),
+                ),
+            ],
             history: History {
                 steps,
                 times,
@@ -1201,6 +1406,16 @@ mod tests {
                     ("dt".to_owned(), dt),
                 ],
             },
+            fragments: (0..=k)
+                .map(|id| FragmentMark {
+                    id: id as u32,
+                    centroid: [id as f32, 0.0, 0.0],
+                    mass: 2.0 / (k + 1) as f64,
+                    points: 1,
+                })
+                .collect(),
+            events: vec![(k as f64 * 5e-7, format!("event {k}"))],
+            surface_triangles: (k == 1).then(|| vec![[0, 1, 2]]),
         }
     }
 
@@ -1214,6 +1429,10 @@ mod tests {
             "/metrics/energy/kinetic",
             "/metrics/energy/internal",
             "/metrics/dt",
+            "/world/fragments",
+            "/metrics/fragments/count",
+            "/metrics/fragments/mass_histogram",
+            "/events",
             "/scenario",
             "/run/metadata",
         ] {
@@ -1240,6 +1459,22 @@ mod tests {
             .collect();
         assert_eq!(kinetic, &sent_kinetic);
         assert_eq!(read.scalars["/metrics/dt"].len(), 5 * frames.len());
+        let counts: Vec<(i64, f64)> = frames
+            .iter()
+            .map(|f| (f.step as i64, f.fragments.len() as f64))
+            .collect();
+        assert_eq!(read.scalars["/metrics/fragments/count"], counts);
+        let events: Vec<(i64, String)> = frames
+            .iter()
+            .flat_map(|f| f.events.iter().map(|(_, t)| (f.step as i64, t.clone())))
+            .collect();
+        assert_eq!(read.texts["/events"], events);
+    }
+
+    #[test]
+    fn mass_histogram_bins_by_decade() {
+        let masses = [1.0, 0.5, 0.1, 0.05, 1e-3, 2e-6, 0.0];
+        assert_eq!(mass_histogram(masses.into_iter(), 1.0), [2, 0, 1, 0, 2, 2]);
     }
 
     fn record(name: &str, finish: bool) {

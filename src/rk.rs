@@ -389,17 +389,19 @@ impl<'a> Neighbours<'a> {
         );
     }
 
-    /// The shape functions at `x` (basis scale `scale`) of the nodes covering it: fills `near`
-    /// with the nodes and `phi`, `grad` with their values and gradients.
+    /// The shape functions at `x` (basis scale `scale`) of the nodes covering it that `keep`
+    /// accepts: fills `near` with the nodes and `phi`, `grad` with their values and gradients.
     pub fn shape_functions(
         &self,
         x: Vec3,
         scale: Vec3,
+        keep: impl Fn(usize) -> bool,
         near: &mut Vec<usize>,
         phi: &mut Vec<f64>,
         grad: &mut Vec<Vec3>,
     ) -> Result<(), IllConditioned> {
         self.covering(x, near);
+        near.retain(|&j| keep(j));
         let candidates: Vec<(Vec3, Support)> = near
             .iter()
             .map(|&j| (self.positions[j], self.support[j]))
@@ -468,11 +470,13 @@ pub fn octant_face_points(x: &[Vec3; 8], corner: usize) -> [FacePoint; 24] {
 /// Calls `add(J, Φ_J(x))` for the coupled shape functions at face point `fp` of the element
 /// with nodes `hex`: Φ_J = (1 − R) N_J + R φ_J (DESIGN §2.4), R(x) = Σ_b N_b(x) R_b the
 /// element's interpolation of the nodal coupling field (R ≡ 1 without one). The RK functions
-/// are evaluated only where R(x) > 0; `scale` is their basis scaling.
+/// are evaluated only where R(x) > 0, over the kernel neighbours `keep` accepts; `scale` is
+/// their basis scaling.
 #[allow(clippy::too_many_arguments)]
 fn coupled_values(
-    neighbours: &Neighbours,
+    neighbours: Option<&Neighbours>,
     scale: Vec3,
+    keep: impl Fn(usize) -> bool,
     hex: &[usize; 8],
     fp: &FacePoint,
     coupling: Option<&[f64]>,
@@ -487,7 +491,9 @@ fn coupled_values(
     }
     if r > 0.0 {
         let (near, phi, grad) = scratch;
-        neighbours.shape_functions(fp.position, scale, near, phi, grad)?;
+        neighbours
+            .expect("R > 0 needs RK supports")
+            .shape_functions(fp.position, scale, keep, near, phi, grad)?;
         for (&j, &f) in near.iter().zip(phi.iter()) {
             add(j, r * f);
         }
@@ -515,7 +521,7 @@ pub fn smoothed_stencils(
     coupling: Option<&[f64]>,
 ) -> Result<(StencilRows, StencilRows), IllConditioned> {
     let all: Vec<usize> = (0..mesh.nodes.len()).collect();
-    let per_point = smoothed_rows(mesh, integration, support, coupling, &all)?;
+    let per_point = smoothed_rows(mesh, integration, support, coupling, None, &all)?;
     let mut point_rows = Vec::with_capacity(mesh.nodes.len());
     let mut subcell_rows = Vec::with_capacity(integration.subcell_volume.len());
     for (point, cells) in per_point {
@@ -529,16 +535,20 @@ pub fn smoothed_stencils(
 pub type PointRows = (Vec<(usize, Vec3)>, StencilRows);
 
 /// The rows of [`smoothed_stencils`] for the points `points` only: for each, its point row and
-/// its sub-cell rows.
+/// its sub-cell rows. With `links` ([`crate::fracture`]), dead elements leave empty sub-cell
+/// rows and RK functions keep only the neighbours linked to the point; `integration` then
+/// holds the volumes of the living octants. Without RK supports (`support` empty) every R
+/// must be 0.
 pub fn smoothed_rows(
     mesh: &crate::mesh::Mesh,
     integration: &crate::integration::NodalIntegration,
     support: &[Support],
     coupling: Option<&[f64]>,
+    links: Option<&crate::fracture::Links>,
     points: &[usize],
 ) -> Result<Vec<PointRows>, IllConditioned> {
     use rayon::prelude::*;
-    let neighbours = Neighbours::new(&mesh.nodes, support);
+    let neighbours = (!support.is_empty()).then(|| Neighbours::new(&mesh.nodes, support));
     let adjacent = mesh.node_elements();
     points
         .par_iter()
@@ -547,14 +557,21 @@ pub fn smoothed_rows(
             let mut scratch = (Vec::new(), Vec::new(), Vec::new());
             let mut point: std::collections::BTreeMap<usize, Vec3> = Default::default();
             let mut cells = Vec::with_capacity(adjacent.len());
+            let keep = |j: usize| links.is_none_or(|l| l.linked(i, j));
+            let scale = support.get(i).map_or(Vec3::zeros(), |s| s.reach);
             for (slot, &(e, a)) in adjacent.iter().enumerate() {
                 let k = integration.subcell_offsets[i] + slot;
+                if links.is_some_and(|l| !l.alive[e]) {
+                    cells.push(Vec::new());
+                    continue;
+                }
                 let hex = &mesh.hexes[e];
                 let mut cell: std::collections::BTreeMap<usize, Vec3> = Default::default();
                 for fp in octant_face_points(&hex.map(|n| mesh.nodes[n]), a) {
                     coupled_values(
-                        &neighbours,
-                        support[i].reach,
+                        neighbours.as_ref(),
+                        scale,
+                        keep,
                         hex,
                         &fp,
                         coupling,
@@ -573,6 +590,9 @@ pub fn smoothed_rows(
                 cells.push(cell.into_iter().map(|(j, g)| (j, g / vk)).collect());
             }
             let vi = integration.volume[i];
+            if vi == 0.0 {
+                return Ok((Vec::new(), cells));
+            }
             Ok((point.into_iter().map(|(j, g)| (j, g / vi)).collect(), cells))
         })
         .collect()
@@ -588,14 +608,18 @@ pub fn nodal_values(
     coupling: Option<&[f64]>,
 ) -> Result<Vec<Vec<(usize, f64)>>, IllConditioned> {
     let all: Vec<usize> = (0..nodes.len()).collect();
-    nodal_value_rows(nodes, support, coupling, &all)
+    nodal_value_rows(nodes, support, coupling, None, &all)
 }
 
-/// The rows of [`nodal_values`] for the nodes `which` only.
+/// The rows of [`nodal_values`] for the nodes `which` only. With `links`
+/// ([`crate::fracture`]) a node's RK functions keep only its linked neighbours; a node left
+/// with too few of them for a linear basis (eroded, or failed among failed ones) gets the
+/// identity row: it moves with its own coefficient.
 pub fn nodal_value_rows(
     nodes: &[Vec3],
     support: &[Support],
     coupling: Option<&[f64]>,
+    links: Option<&crate::fracture::Links>,
     which: &[usize],
 ) -> Result<Vec<Vec<(usize, f64)>>, IllConditioned> {
     use rayon::prelude::*;
@@ -609,7 +633,19 @@ pub fn nodal_value_rows(
                 return Ok(vec![(i, 1.0)]);
             }
             let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
-            neighbours.shape_functions(x, support[i].reach, &mut near, &mut phi, &mut grad)?;
+            let keep = |j: usize| links.is_none_or(|l| l.linked(i, j));
+            let found = neighbours.shape_functions(
+                x,
+                support[i].reach,
+                keep,
+                &mut near,
+                &mut phi,
+                &mut grad,
+            );
+            match found {
+                Err(_) if links.is_some() => return Ok(vec![(i, 1.0)]),
+                other => other?,
+            }
             let mut row: Vec<(usize, f64)> = near
                 .iter()
                 .zip(&phi)
@@ -671,8 +707,9 @@ pub fn boundary_integrals(
                 }
                 for fp in &points[(2 * axis + 1) * 4..(2 * axis + 2) * 4] {
                     coupled_values(
-                        &neighbours,
+                        Some(&neighbours),
                         support[hex[corner]].reach,
+                        |_| true,
                         hex,
                         fp,
                         coupling,
@@ -759,7 +796,14 @@ mod tests {
                 for (p, x) in points {
                     let label = format!("c {c}, jitter {jitter}, near node {p}, x {x:?}");
                     neighbours
-                        .shape_functions(x, support[p].reach, &mut near, &mut phi, &mut grad)
+                        .shape_functions(
+                            x,
+                            support[p].reach,
+                            |_| true,
+                            &mut near,
+                            &mut phi,
+                            &mut grad,
+                        )
                         .unwrap();
                     let sum: f64 = phi.iter().sum();
                     let first: Vec3 = near

@@ -11,7 +11,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use crate::output;
-use crate::record::{self, Frame, History, Message, Setup, Sink, Wall};
+use crate::record::{self, FragmentMark, Frame, History, Message, Setup, Sink, Wall};
 use crate::scenario::{BuildError, Loaded};
 use crate::solver::{self, BalanceMonitor, Energies, Failure, Model, State};
 use crate::Vec3;
@@ -167,6 +167,27 @@ pub struct RunSummary {
     /// Coupled runs: triggers fired, and the fractions of points with R = 1 and with R > 0
     /// at the end.
     pub conversions: Option<(usize, f64, f64)>,
+    /// Runs with fracture criteria: what broke, and the fragment table.
+    pub fracture: Option<FractureSummary>,
+}
+
+/// What broke in a run with fracture criteria.
+#[derive(Clone, Debug)]
+pub struct FractureSummary {
+    /// Points failed or free.
+    pub failed: usize,
+    /// Points that are free debris (eroded, or left without a living element).
+    pub eroded: usize,
+    /// Elements dead.
+    pub dead_elements: usize,
+    /// Links cut by stretching or by the visibility criterion.
+    pub cut_links: usize,
+    /// The fragments at the end.
+    pub fragments: Vec<crate::fracture::Fragment>,
+    /// Mass of all fragments over the body's mass.
+    pub mass_ratio: f64,
+    /// The fragment table (CSV) beside the recording.
+    pub table: PathBuf,
 }
 
 impl RunSummary {
@@ -188,6 +209,14 @@ pub enum RunError {
     /// The recorder thread stopped abnormally.
     #[error("the recorder thread stopped abnormally; the recording may lack its footer (repair it with `rerun rrd optimize`)")]
     RecorderPanicked,
+    /// The fragment table could not be written.
+    #[error("cannot write the fragment table {}: {source}", path.display())]
+    Table {
+        /// The CSV file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
     /// The thread pool could not be made.
     #[error("cannot start {threads} solver threads: {reason}")]
     Threads {
@@ -252,6 +281,7 @@ pub fn run_scenario(
             let start = Instant::now();
             let mut max_error: f64 = 0.0;
             let mut history = History::default();
+            let mut cursor = FrameCursor::default();
             let converting = model.rk.as_ref().is_some_and(|rk| !rk.triggers.is_empty());
             let outcome = pool.install(|| {
                 drive(
@@ -266,7 +296,8 @@ pub fn run_scenario(
                             push_sample(&mut history, s, e, balance.last_error(), converting);
                         }
                         Event::Frame(s) => {
-                            let frame = make_frame(&model, s, std::mem::take(&mut history));
+                            let history = std::mem::take(&mut history);
+                            let frame = make_frame(&model, s, history, &mut cursor);
                             // A closed channel means the recorder stopped on an error (reported
                             // when it is joined): computing on would write nothing.
                             if tx.send(Message::Frame(frame)).is_err() {
@@ -315,7 +346,34 @@ pub fn run_scenario(
     let _ = tx.send(Message::Finish { metadata: finish });
     drop(tx);
     let stats = recorder.join().map_err(|_| RunError::RecorderPanicked)??;
+    let fracture = match &state.links {
+        Some(links) => {
+            let fragments = state.fragments(&model);
+            let table = options.output.with_extension("fragments.csv");
+            std::fs::write(&table, crate::fracture::csv(&fragments)).map_err(|source| {
+                RunError::Table {
+                    path: table.clone(),
+                    source,
+                }
+            })?;
+            let body: f64 = model.mass.iter().sum();
+            let count = |flags: &[bool]| flags.iter().filter(|&&f| f).count();
+            Some(FractureSummary {
+                failed: (0..links.failed.len())
+                    .filter(|&i| links.failed[i] || links.eroded[i])
+                    .count(),
+                eroded: count(&links.eroded),
+                dead_elements: links.alive.len() - count(&links.alive),
+                cut_links: links.cut_count(),
+                mass_ratio: fragments.list.iter().map(|f| f.mass).sum::<f64>() / body,
+                fragments: fragments.list,
+                table,
+            })
+        }
+        None => None,
+    };
     Ok(RunSummary {
+        fracture,
         outcome,
         steps,
         time,
@@ -440,8 +498,67 @@ fn push_sample(
     }
 }
 
-/// An output frame of the current state.
-pub fn make_frame(model: &Model, state: &State, history: History) -> Frame {
+/// What the frames sent so far carried, so that each frame carries only what is new.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameCursor {
+    conversions: usize,
+    breaks: usize,
+    dead_elements: usize,
+}
+
+/// An output frame of the current state: positions, fields, the history samples, and with
+/// fracture the fragments, the new events and the FE surface if elements died since the last
+/// frame.
+pub fn make_frame(
+    model: &Model,
+    state: &State,
+    history: History,
+    cursor: &mut FrameCursor,
+) -> Frame {
+    let fragments = state.fragments(model);
+    let mut events: Vec<(f64, String)> = state.conversions[cursor.conversions..]
+        .iter()
+        .map(|c| {
+            (
+                c.time,
+                format!(
+                    "point {} converts to RK: {} = {:.6}",
+                    c.point, c.variable, c.value
+                ),
+            )
+        })
+        .collect();
+    cursor.conversions = state.conversions.len();
+    let mut marks = Vec::new();
+    let mut surface_triangles = None;
+    if let Some(links) = &state.links {
+        events.extend(
+            links.events[cursor.breaks..]
+                .iter()
+                .map(|b| (b.time, format!("point {} {}", b.point, b.kind))),
+        );
+        cursor.breaks = links.events.len();
+        events.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let dead = links.alive.iter().filter(|&&a| !a).count();
+        if dead != cursor.dead_elements {
+            cursor.dead_elements = dead;
+            surface_triangles = Some(triangles(&model.mesh.boundary_faces_of(|e| links.alive[e])));
+        }
+        marks = fragments
+            .list
+            .iter()
+            .map(|f| FragmentMark {
+                id: f.id as u32,
+                centroid: [
+                    f.centroid.x as f32,
+                    f.centroid.y as f32,
+                    f.centroid.z as f32,
+                ],
+                mass: f.mass,
+                points: f.points as u32,
+            })
+            .collect();
+    }
     Frame {
         step: state.step,
         time: state.time,
@@ -452,10 +569,31 @@ pub fn make_frame(model: &Model, state: &State, history: History) -> Frame {
             .collect(),
         fields: output::FIELDS
             .iter()
-            .map(|f| (f.to_string(), output::point_field(model, state, f)))
+            .map(|f| {
+                (
+                    f.to_string(),
+                    output::point_field(model, state, &fragments.of_point, f),
+                )
+            })
             .collect(),
         history,
+        fragments: marks,
+        events,
+        surface_triangles,
     }
+}
+
+/// Two triangles per quadrilateral face.
+fn triangles(faces: &[crate::mesh::Face]) -> Vec<[u32; 3]> {
+    faces
+        .iter()
+        .flat_map(|f| {
+            [
+                [f[0] as u32, f[1] as u32, f[2] as u32],
+                [f[0] as u32, f[2] as u32, f[3] as u32],
+            ]
+        })
+        .collect()
 }
 
 fn setup(loaded: &Loaded, model: &Model, first_dt: f64, options: &RunOptions) -> Setup {
@@ -493,16 +631,7 @@ fn setup(loaded: &Loaded, model: &Model, first_dt: f64, options: &RunOptions) ->
             )
         }))
         .collect(),
-        surface_triangles: model
-            .surface
-            .iter()
-            .flat_map(|f| {
-                [
-                    [f[0] as u32, f[1] as u32, f[2] as u32],
-                    [f[0] as u32, f[2] as u32, f[3] as u32],
-                ]
-            })
-            .collect(),
+        surface_triangles: triangles(&model.surface),
         point_radii: model
             .integration
             .volume
@@ -527,6 +656,11 @@ fn setup(loaded: &Loaded, model: &Model, first_dt: f64, options: &RunOptions) ->
             })
             .collect(),
         color_fields,
+        categorical_fields: output::CATEGORICAL_FIELDS
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        body_mass: model.mass.iter().sum(),
         energy_series: ENERGY_SERIES.iter().map(|s| s.to_string()).collect(),
     }
 }
@@ -568,6 +702,21 @@ pub fn summary_text(s: &RunSummary) -> String {
             "  FE → RK conversion: {fired} triggers fired; {:.1} % of the points RK (R = 1), {:.1} % with R > 0\n",
             100.0 * full,
             100.0 * partial
+        );
+    }
+    if let Some(f) = &s.fracture {
+        let largest = f.fragments.iter().map(|f| f.points).max().unwrap_or(0);
+        out += &format!(
+            "  fracture: {} points failed or free, {} free debris, {} elements dead, {} links cut\n",
+            f.failed, f.eroded, f.dead_elements, f.cut_links
+        );
+        out += &format!(
+            "  fragments: {} (largest {} points; single-point debris {}); their mass is {:.12} of the body's\n  fragment table: {}\n",
+            f.fragments.len(),
+            largest,
+            f.fragments.iter().filter(|f| f.points == 1).count(),
+            f.mass_ratio,
+            f.table.display()
         );
     }
     if let Some(iterations) = s.rk_iterations {

@@ -57,6 +57,25 @@ pub struct Scenario {
     /// The conversion zone a trigger opens.
     #[serde(default)]
     pub coupling: CouplingSection,
+    /// Failure, erosion and fragmentation (none: points never fail).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fracture: Option<FractureSection>,
+}
+
+/// When points fail, erode and break apart ([`crate::fracture`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FractureSection {
+    /// A point fails (no deviatoric stress, no tension) where this variable reaches its
+    /// threshold.
+    #[serde(default)]
+    pub failure: Option<TriggerSection>,
+    /// A point erodes (free debris, its mass kept) at this effective plastic strain.
+    #[serde(default)]
+    pub erosion_plastic_strain: Option<f64>,
+    /// A link breaks when it grows past this multiple of its reference length (more than 1).
+    #[serde(default)]
+    pub link_stretch: Option<f64>,
 }
 
 /// A trigger: conversion starts at a point where `variable` reaches `threshold`.
@@ -903,6 +922,46 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
             );
         }
     }
+    if let Some(fracture) = &s.fracture {
+        if fracture.failure.is_none()
+            && fracture.erosion_plastic_strain.is_none()
+            && fracture.link_stretch.is_none()
+        {
+            return bad(
+                "fracture",
+                "give at least one of failure, erosion_plastic_strain, link_stretch".into(),
+            );
+        }
+        if let Some(f) = &fracture.failure {
+            if body.variable(&f.variable).is_none() {
+                return bad(
+                    "fracture.failure.variable",
+                    format!(
+                        "material '{material}' has no variable '{}'; it has {}",
+                        f.variable,
+                        body.variables().join(", ")
+                    ),
+                );
+            }
+        }
+        if let Some(limit) = fracture.erosion_plastic_strain {
+            positive(file, "fracture.erosion_plastic_strain", limit)?;
+            if body.variable("plastic_strain").is_none() {
+                return bad(
+                    "fracture.erosion_plastic_strain",
+                    format!("material '{material}' has no plastic strain"),
+                );
+            }
+        }
+        if let Some(limit) = fracture.link_stretch {
+            if limit <= 1.0 {
+                return bad(
+                    "fracture.link_stretch",
+                    format!("must be more than 1, got {limit}"),
+                );
+            }
+        }
+    }
     non_negative(file, "coupling.d1", s.coupling.d1)?;
     if s.coupling.d2_ratio <= 1.0 {
         return bad(
@@ -1331,6 +1390,20 @@ impl Loaded {
                     .into_converting(s.solver.rk_support, triggers, zone)
                     .map_err(rk_error)?
             }
+        };
+        let model = match &s.fracture {
+            Some(f) => Model {
+                fracture: Some(crate::fracture::Criteria {
+                    failure: f.failure.as_ref().map(|t| crate::coupling::Trigger {
+                        variable: t.variable.clone(),
+                        threshold: t.threshold,
+                    }),
+                    erosion_plastic_strain: f.erosion_plastic_strain,
+                    link_stretch: f.link_stretch,
+                }),
+                ..model
+            },
+            None => model,
         };
         let state = State::new(&model, velocity).map_err(|failure| match failure {
             // Supports too small for the moment matrices: the scenario's choice of c.

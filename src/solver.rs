@@ -141,6 +141,8 @@ pub struct Model {
     pub initial_temperature: f64,
     /// The RK particles' setup, when points are or may become RK (methods `rk`, `coupled`).
     pub rk: Option<RkSpace>,
+    /// When points fail, erode and break apart (none: they never do).
+    pub fracture: Option<crate::fracture::Criteria>,
 }
 
 /// What RK points add to a model: supports, the initial coupling field, the triggers.
@@ -158,62 +160,77 @@ pub struct RkSpace {
     pub zone: crate::coupling::Zone,
 }
 
-/// The stencils of the current coupling field and the map u = Λ d, for a state in which some
-/// points have R > 0. A conversion rebuilds only the rows of the points it touches.
+/// The stencils of a state whose coupling field or links differ from the model's FE ones,
+/// and the map u = Λ d once some point has R > 0. A conversion or a broken link rebuilds only
+/// the rows of the points it touches.
 #[derive(Clone, Debug)]
-pub struct RkStencils {
-    /// Point and sub-cell stencils of the coupled functions.
+pub struct LiveStencils {
+    /// Point volumes (of the living octants) and the point and sub-cell stencils.
     pub integration: NodalIntegration,
+    /// Λ, once some point has R > 0.
+    pub rk: Option<RkMap>,
+}
+
+/// The map between RK coefficients and nodal values.
+#[derive(Clone, Debug)]
+pub struct RkMap {
     /// The rows of Λ.
     lambda_rows: Vec<Vec<(usize, f64)>>,
     /// u = Λ d and its inverse ([`crate::transform`]).
     pub map: NodalMap,
-    /// The number of RK kernel neighbours of every point with R > 0 (the nodes whose kernel
-    /// covers it; 0 for FE points).
+    /// The number of RK kernel neighbours of every point with R > 0 (the linked nodes whose
+    /// kernel covers it; 0 for FE points).
     pub neighbours: Vec<u32>,
 }
 
-impl RkStencils {
-    /// The stencils and map of `coupling`: FE rows where R vanishes around a point, coupled
-    /// rows elsewhere.
-    fn build(model: &Model, coupling: &[f64]) -> Result<RkStencils, crate::rk::IllConditioned> {
-        let ni = &model.integration;
-        let n = model.points();
-        let mut stencils = RkStencils {
-            integration: ni.clone(),
-            lambda_rows: (0..n).map(|i| vec![(i, 1.0)]).collect(),
-            map: NodalMap::new(&[]),
-            neighbours: vec![0; n],
-        };
-        let changed: Vec<usize> = (0..n).filter(|&i| coupling[i] > 0.0).collect();
-        stencils.update(model, coupling, &changed)?;
-        Ok(stencils)
+impl RkMap {
+    /// Row k of Λ: the nodes J with Φ_J(X_k) ≠ 0 and the values.
+    pub fn row(&self, k: usize) -> &[(usize, f64)] {
+        &self.lambda_rows[k]
+    }
+}
+
+impl LiveStencils {
+    /// The model's FE stencils, to be updated.
+    fn new(model: &Model) -> LiveStencils {
+        LiveStencils {
+            integration: model.integration.clone(),
+            rk: None,
+        }
     }
 
-    /// Rebuilds the rows touched by the nodes `changed` whose R changed: the points of every
-    /// element around them (their octant faces see R), and the map rows of the nodes.
+    /// Rebuilds the stencils of the points `points` for the coupling field `coupling` and the
+    /// links `links`, and the rows of Λ of the nodes `nodes`.
     fn update(
         &mut self,
         model: &Model,
         coupling: &[f64],
-        changed: &[usize],
+        links: Option<&crate::fracture::Links>,
+        points: &[usize],
+        nodes: &[usize],
     ) -> Result<(), crate::rk::IllConditioned> {
-        let rk = model.rk.as_ref().expect("RK stencils need an RK setup");
         let mesh = &model.mesh;
-        let adjacent = mesh.node_elements();
-        let mut touched = vec![false; mesh.nodes.len()];
-        for &k in changed {
-            for &(e, _) in &adjacent[k] {
-                for &j in &mesh.hexes[e] {
-                    touched[j] = true;
+        let ni = &mut self.integration;
+        if let Some(links) = links {
+            let adjacent = mesh.node_elements();
+            for &i in points {
+                let mut volume = 0.0;
+                for (slot, &(e, _)) in adjacent[i].iter().enumerate() {
+                    let k = ni.subcell_offsets[i] + slot;
+                    ni.subcell_volume[k] = if links.alive[e] {
+                        model.integration.subcell_volume[k]
+                    } else {
+                        0.0
+                    };
+                    volume += ni.subcell_volume[k];
                 }
+                ni.volume[i] = volume;
             }
         }
-        let points: Vec<usize> = (0..touched.len()).filter(|&i| touched[i]).collect();
-        let ni = &model.integration;
-        let rows = crate::rk::smoothed_rows(mesh, ni, &rk.support, Some(coupling), &points)?;
-        let mut point_rows = self.integration.points.to_rows();
-        let mut subcell_rows = self.integration.subcells.to_rows();
+        let support = model.rk.as_ref().map_or(&[][..], |rk| &rk.support[..]);
+        let rows = crate::rk::smoothed_rows(mesh, ni, support, Some(coupling), links, points)?;
+        let mut point_rows = ni.points.to_rows();
+        let mut subcell_rows = ni.subcells.to_rows();
         for (&i, (point, cells)) in points.iter().zip(rows) {
             point_rows[i] = point;
             let first = ni.subcell_offsets[i];
@@ -222,35 +239,43 @@ impl RkStencils {
             }
         }
         let n = mesh.nodes.len();
-        self.integration.points = crate::integration::Stencils::from_rows(&point_rows, n);
-        self.integration.subcells = crate::integration::Stencils::from_rows(&subcell_rows, n);
+        ni.points = crate::integration::Stencils::from_rows(&point_rows, n);
+        ni.subcells = crate::integration::Stencils::from_rows(&subcell_rows, n);
+        if self.rk.is_none() && nodes.iter().all(|&k| coupling[k] == 0.0) {
+            return Ok(());
+        }
+        let rk = self.rk.get_or_insert_with(|| RkMap {
+            lambda_rows: (0..n).map(|i| vec![(i, 1.0)]).collect(),
+            map: NodalMap::new(&[]),
+            neighbours: vec![0; n],
+        });
         let lambda =
-            crate::rk::nodal_value_rows(&mesh.nodes, &rk.support, Some(coupling), changed)?;
-        for (&k, row) in changed.iter().zip(lambda) {
-            // For R > 0 the row holds exactly the kernel neighbours (the node's own entry is
-            // one of them).
-            self.neighbours[k] = if coupling[k] > 0.0 {
+            crate::rk::nodal_value_rows(&mesh.nodes, support, Some(coupling), links, nodes)?;
+        for (&k, row) in nodes.iter().zip(lambda) {
+            // For R > 0 the row holds exactly the linked kernel neighbours (the node's own
+            // entry is one of them).
+            rk.neighbours[k] = if coupling[k] > 0.0 {
                 row.len() as u32
             } else {
                 0
             };
-            self.lambda_rows[k] = row;
+            rk.lambda_rows[k] = row;
         }
-        self.map = NodalMap::new(&self.lambda_rows);
+        rk.map = NodalMap::new(&rk.lambda_rows);
         Ok(())
     }
 
     /// Memory held (bytes).
     fn bytes(&self) -> usize {
-        self.integration.points.bytes()
-            + self.integration.subcells.bytes()
-            + self
-                .lambda_rows
-                .iter()
-                .map(|r| r.len() * 16 + 24)
-                .sum::<usize>()
-            + self.map.bytes()
-            + self.neighbours.len() * 4
+        self.integration.bytes()
+            + self.rk.as_ref().map_or(0, |rk| {
+                rk.lambda_rows
+                    .iter()
+                    .map(|r| r.len() * 16 + 24)
+                    .sum::<usize>()
+                    + rk.map.bytes()
+                    + rk.neighbours.len() * 4
+            })
     }
 }
 
@@ -533,8 +558,12 @@ pub struct State {
     pub initial_energy: f64,
     /// RK coefficients of the motion, once some point has R > 0.
     pub coefficients: Option<Coefficients>,
-    /// Stencils and map of the current coupling field, once some point has R > 0.
-    pub rk: Option<RkStencils>,
+    /// Stencils (and the map Λ) of the current coupling field and links, once they differ from
+    /// the model's FE stencils.
+    pub stencils: Option<LiveStencils>,
+    /// Failed and eroded points, living elements and cut links, when the model has fracture
+    /// criteria ([`crate::fracture`]).
+    pub links: Option<crate::fracture::Links>,
     /// Points whose trigger has fired.
     pub fired: Vec<bool>,
     /// Every conversion so far, in order.
@@ -609,6 +638,7 @@ impl Model {
             surface,
             initial_temperature,
             rk: None,
+            fracture: None,
         })
     }
 
@@ -708,15 +738,22 @@ impl State {
             contact_energy: 0.0,
             initial_energy: 0.0,
             coefficients: None,
-            rk: None,
+            stencils: None,
+            links: model
+                .fracture
+                .as_ref()
+                .map(|_| crate::fracture::Links::new(n, model.mesh.hexes.len())),
             fired: vec![false; n],
             conversions: Vec::new(),
         };
         if state.coupling.iter().any(|&r| r > 0.0) {
-            state.rk = Some(
-                RkStencils::build(model, &state.coupling)
-                    .map_err(|error| Failure::RkSupport { time: 0.0, error })?,
-            );
+            let changed: Vec<usize> = (0..n).filter(|&i| state.coupling[i] > 0.0).collect();
+            let points = element_neighbourhood(&model.mesh, &changed);
+            let mut stencils = LiveStencils::new(model);
+            stencils
+                .update(model, &state.coupling, None, &points, &changed)
+                .map_err(|error| Failure::RkSupport { time: 0.0, error })?;
+            state.stencils = Some(stencils);
             state.coefficients = Some(Coefficients::new(model));
         }
         apply_kinematic(model, &mut state, 0.0, None);
@@ -769,7 +806,7 @@ impl State {
             + size_of_val(&self.external[..])
             + size_of_val(&self.subcell_stress[..])
             + size_of_val(&self.subcell_tensor[..])
-            + self.rk.as_ref().map_or(0, RkStencils::bytes)
+            + self.stencils.as_ref().map_or(0, LiveStencils::bytes)
             + self.coefficients.as_ref().map_or(0, |c| {
                 size_of_val(&c.x[..]) + size_of_val(&c.v[..]) + size_of_val(&c.nodal_internal[..])
             })
@@ -778,7 +815,10 @@ impl State {
     /// Solves for the RK coefficients of the current nodal positions and velocities (nothing
     /// to do for FE points): dₓ = X + Λ⁻¹(x − X), dᵥ = Λ⁻¹ v.
     pub fn sync_coefficients(&mut self, model: &Model) -> Result<(), Failure> {
-        let (Some(rk), Some(c)) = (&self.rk, &mut self.coefficients) else {
+        let (Some(rk), Some(c)) = (
+            self.stencils.as_ref().and_then(|s| s.rk.as_ref()),
+            &mut self.coefficients,
+        ) else {
             return Ok(());
         };
         let time = self.time;
@@ -806,6 +846,36 @@ impl State {
     pub fn history_of(&self, model: &Model, i: usize) -> &[f64] {
         let s = model.history_stride;
         &self.history[i * s..(i + 1) * s]
+    }
+
+    /// The fragments of the body now ([`crate::fracture`]).
+    pub fn fragments(&self, model: &Model) -> crate::fracture::Fragments {
+        let ni = self
+            .stencils
+            .as_ref()
+            .map_or(&model.integration, |s| &s.integration);
+        let rows = &ni.points;
+        let stencil_links = (0..rows.rows()).flat_map(|i| {
+            (rows.offsets[i]..rows.offsets[i + 1]).map(move |e| (i, rows.nodes[e] as usize))
+        });
+        let map_links = self
+            .stencils
+            .as_ref()
+            .and_then(|s| s.rk.as_ref())
+            .into_iter()
+            .flat_map(|rk| {
+                rk.lambda_rows
+                    .iter()
+                    .enumerate()
+                    .flat_map(|(k, row)| row.iter().map(move |&(j, _)| (k, j)))
+            });
+        crate::fracture::fragments(
+            model.points(),
+            stencil_links.chain(map_links),
+            &model.mass,
+            &self.x,
+            &self.v,
+        )
     }
 
     /// A named state variable at point i, if its material has it.
@@ -870,7 +940,10 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
         .par_iter_mut()
         .zip(state.v.par_iter())
         .for_each(|(x, v)| *x += dt * v);
-    if let (Some(rk), Some(c)) = (&state.rk, &mut state.coefficients) {
+    if let (Some(rk), Some(c)) = (
+        state.stencils.as_ref().and_then(|s| s.rk.as_ref()),
+        &mut state.coefficients,
+    ) {
         c.iterations[0] = rk
             .map
             .solve(&state.v, &mut c.v)
@@ -886,7 +959,7 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
     state.time += dt;
     state.step += 1;
     compute_forces(model, state, dt)?;
-    convert(model, state)?;
+    evolve(model, state)?;
     let (dt_new, limiter) = stable_time_step(model, state)?;
     let limit = model.controls.min_time_step_ratio * state.dt_first;
     if dt_new < limit {
@@ -903,44 +976,91 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Fires the triggers of the points whose state reached them (in point order), opens their
-/// conversion zones in R (DESIGN §2.4, [`crate::coupling`]), rebuilds the stencils and the map
-/// of the points touched, brings the coefficients in line with the unchanged nodal motion,
-/// and re-evaluates the forces at the current state. Stresses and state variables are kept.
-fn convert(model: &Model, state: &mut State) -> Result<(), Failure> {
-    let Some(rk) = &model.rk else {
+/// What the step's new state changes in the method: fires conversion triggers
+/// ([`fire_triggers`]) and breaks links ([`break_links`]); then rebuilds the stencils and the
+/// map of the points touched, brings the coefficients in line with the unchanged nodal motion,
+/// and re-evaluates the forces at the current state. Stresses and state variables are kept
+/// (no state transfer), so the nodal positions, velocities and momentum do not change.
+fn evolve(model: &Model, state: &mut State) -> Result<(), Failure> {
+    let converted = fire_triggers(model, state);
+    let broken = break_links(model, state);
+    if converted.is_empty() && broken.is_empty() {
         return Ok(());
+    }
+    let mut points = element_neighbourhood(&model.mesh, &converted);
+    points.extend(&broken);
+    points.sort_unstable();
+    points.dedup();
+    let mut nodes: Vec<usize> = broken
+        .iter()
+        .copied()
+        .filter(|&k| state.coupling[k] > 0.0)
+        .chain(converted)
+        .collect();
+    nodes.sort_unstable();
+    nodes.dedup();
+    let time = state.time;
+    state
+        .stencils
+        .get_or_insert_with(|| LiveStencils::new(model))
+        .update(
+            model,
+            &state.coupling,
+            state.links.as_ref(),
+            &points,
+            &nodes,
+        )
+        .map_err(|error| Failure::RkSupport { time, error })?;
+    if state.coefficients.is_none() && state.coupling.iter().any(|&r| r > 0.0) {
+        state.coefficients = Some(Coefficients::new(model));
+    }
+    state.sync_coefficients(model)?;
+    compute_forces(model, state, 0.0)
+}
+
+/// The points of every element around the nodes `nodes`, sorted: the points whose octant
+/// faces see the nodes' coupling values.
+fn element_neighbourhood(mesh: &Mesh, nodes: &[usize]) -> Vec<usize> {
+    if nodes.is_empty() {
+        return Vec::new();
+    }
+    let adjacent = mesh.node_elements();
+    let mut touched = vec![false; mesh.nodes.len()];
+    for &k in nodes {
+        for &(e, _) in &adjacent[k] {
+            for &j in &mesh.hexes[e] {
+                touched[j] = true;
+            }
+        }
+    }
+    (0..touched.len()).filter(|&i| touched[i]).collect()
+}
+
+/// Fires the triggers of the points whose state reached them (in point order) and opens their
+/// conversion zones in R (DESIGN §2.4, [`crate::coupling`]). Returns the nodes whose R
+/// changed, sorted.
+fn fire_triggers(model: &Model, state: &mut State) -> Vec<usize> {
+    let Some(rk) = &model.rk else {
+        return Vec::new();
     };
     if rk.triggers.is_empty() {
-        return Ok(());
+        return Vec::new();
     }
-    // The history slot of each trigger's variable in each material, looked up once.
-    let slots: Vec<Vec<Option<usize>>> = rk
-        .triggers
-        .iter()
-        .map(|t| {
-            model
-                .materials
-                .iter()
-                .map(|m| m.variable(&t.variable))
-                .collect()
-        })
-        .collect();
-    let stride = model.history_stride;
-    let fired: Vec<(usize, usize, f64)> = (0..model.points())
-        .into_par_iter()
-        .filter(|&i| !state.fired[i])
-        .filter_map(|i| {
-            let material = model.point_material[i] as usize;
-            rk.triggers.iter().enumerate().find_map(|(t, trigger)| {
-                let value = state.history[i * stride + slots[t][material]?];
-                (value >= trigger.threshold).then_some((i, t, value))
+    let fired: Vec<(usize, usize, f64)> = {
+        let slots: Vec<_> = rk.triggers.iter().map(|t| slots_of(model, t)).collect();
+        let stride = model.history_stride;
+        (0..model.points())
+            .into_par_iter()
+            .filter(|&i| !state.fired[i])
+            .filter_map(|i| {
+                let material = model.point_material[i] as usize;
+                rk.triggers.iter().enumerate().find_map(|(t, trigger)| {
+                    let value = state.history[i * stride + slots[t][material]?];
+                    (value >= trigger.threshold).then_some((i, t, value))
+                })
             })
-        })
-        .collect();
-    if fired.is_empty() {
-        return Ok(());
-    }
+            .collect()
+    };
     let nodes = &model.mesh.nodes;
     let mut changed = Vec::new();
     for &(i, t, value) in &fired {
@@ -965,25 +1085,213 @@ fn convert(model: &Model, state: &mut State) -> Result<(), Failure> {
             &mut state.coupling,
         ));
     }
-    if changed.is_empty() {
-        return Ok(());
-    }
     changed.sort_unstable();
     changed.dedup();
-    let time = state.time;
-    let failed = |error| Failure::RkSupport { time, error };
-    match &mut state.rk {
-        Some(stencils) => stencils
-            .update(model, &state.coupling, &changed)
-            .map_err(failed)?,
-        None => state.rk = Some(RkStencils::build(model, &state.coupling).map_err(failed)?),
-    }
-    if state.coefficients.is_none() {
-        state.coefficients = Some(Coefficients::new(model));
-    }
-    state.sync_coefficients(model)?;
-    compute_forces(model, state, 0.0)
+    changed
 }
+
+/// The history slot of a condition's variable in each material (None where it has none).
+fn slots_of(model: &Model, condition: &crate::coupling::Trigger) -> Vec<Option<usize>> {
+    model
+        .materials
+        .iter()
+        .map(|m| m.variable(&condition.variable))
+        .collect()
+}
+
+/// Fails and erodes the points whose state reached the criteria, cuts the links stretched past
+/// the limit, kills the elements that lost a link, frees the points left without a living
+/// element, and cuts the RK links that cross a failed or freed point ([`crate::fracture`]).
+/// Returns the points whose stencils must be rebuilt, sorted: the ends of every cut link,
+/// every point whose stencil or row of Λ used a failed, eroded or freed point, and the nodes
+/// of the dead elements.
+fn break_links(model: &Model, state: &mut State) -> Vec<usize> {
+    use crate::fracture::{Break, BreakKind};
+    let (Some(criteria), Some(links)) = (&model.fracture, &mut state.links) else {
+        return Vec::new();
+    };
+    let stride = model.history_stride;
+    let failure = criteria
+        .failure
+        .as_ref()
+        .map(|t| (slots_of(model, t), t.threshold));
+    let erosion = criteria.erosion_plastic_strain.map(|limit| {
+        let t = crate::coupling::Trigger {
+            variable: "plastic_strain".to_owned(),
+            threshold: limit,
+        };
+        (slots_of(model, &t), limit)
+    });
+    let reached = |condition: &Option<(Vec<Option<usize>>, f64)>, i: usize| {
+        condition.as_ref().is_some_and(|(slots, threshold)| {
+            slots[model.point_material[i] as usize]
+                .is_some_and(|k| state.history[i * stride + k] >= *threshold)
+        })
+    };
+    let news: Vec<(usize, bool, bool)> = (0..model.points())
+        .into_par_iter()
+        .filter(|&i| !links.eroded[i])
+        .filter_map(|i| {
+            let fails = !links.failed[i] && reached(&failure, i);
+            let erodes = reached(&erosion, i);
+            (fails || erodes).then_some((i, fails, erodes))
+        })
+        .collect();
+    let time = state.time;
+    // Points whose links may all change: failed, eroded or freed this step.
+    let mut broken = Vec::new();
+    for &(i, fails, erodes) in &news {
+        links.failed[i] |= fails;
+        if erodes {
+            links.eroded[i] = true;
+            state.stress[i] = Mat3::zeros();
+        }
+        let kind = if erodes {
+            BreakKind::Eroded
+        } else {
+            BreakKind::Failed
+        };
+        links.events.push(Break {
+            time,
+            point: i,
+            kind,
+        });
+        broken.push(i);
+    }
+    let mut touched = Vec::new();
+    if let Some(limit) = criteria.link_stretch {
+        let (reference, x) = (&model.mesh.nodes, &state.x);
+        let stretched = |i: usize, j: usize| {
+            crate::fracture::overstretched((reference[i], reference[j]), (x[i], x[j]), limit)
+        };
+        let mut cuts: Vec<(usize, usize)> = model
+            .mesh
+            .hexes
+            .par_iter()
+            .enumerate()
+            .filter(|&(e, _)| links.alive[e])
+            .flat_map_iter(|(_, hex)| {
+                (0..8).flat_map(move |a| (a + 1..8).map(move |b| (hex[a], hex[b])))
+            })
+            .filter(|&(i, j)| links.linked(i, j) && stretched(i, j))
+            .collect();
+        if let Some(rk) = state.stencils.as_ref().and_then(|s| s.rk.as_ref()) {
+            cuts.extend(
+                rk.lambda_rows
+                    .par_iter()
+                    .enumerate()
+                    .flat_map_iter(|(k, row)| row.iter().map(move |&(j, _)| (k, j)))
+                    .filter(|&(k, j)| k != j && links.linked(k, j) && stretched(k, j))
+                    .collect::<Vec<_>>(),
+            );
+        }
+        for (i, j) in cuts {
+            if links.cut(i, j) {
+                touched.extend([i, j]);
+            }
+        }
+    }
+    if broken.is_empty() && touched.is_empty() {
+        return touched;
+    }
+    let adjacent = model.mesh.node_elements();
+    let mut dead = Vec::new();
+    for &i in broken.iter().chain(&touched) {
+        for &(e, _) in &adjacent[i] {
+            if links.alive[e] && !links.element_holds(&model.mesh.hexes[e]) {
+                links.alive[e] = false;
+                dead.push(e);
+            }
+        }
+    }
+    for &e in &dead {
+        for &k in &model.mesh.hexes[e] {
+            if !links.eroded[k] && adjacent[k].iter().all(|&(e, _)| !links.alive[e]) {
+                // No domain left: free debris, like an eroded point.
+                links.eroded[k] = true;
+                state.stress[k] = Mat3::zeros();
+                links.events.push(Break {
+                    time,
+                    point: k,
+                    kind: BreakKind::Freed,
+                });
+                broken.push(k);
+            }
+            touched.push(k);
+        }
+    }
+    let ni = state
+        .stencils
+        .as_ref()
+        .map_or(&model.integration, |s| &s.integration);
+    let map = state.stencils.as_ref().and_then(|s| s.rk.as_ref());
+    if let Some(rk) = &model.rk {
+        // The visibility criterion: RK links that cross a failed or freed point.
+        let limit = VISIBILITY / rk.normalized_support;
+        let nodes = &model.mesh.nodes;
+        let share_element = |i: usize, j: usize| {
+            adjacent[i]
+                .iter()
+                .any(|&(e, _)| links.alive[e] && model.mesh.hexes[e].contains(&j))
+        };
+        let rows = &ni.points;
+        let crossing: Vec<(usize, usize)> = broken
+            .par_iter()
+            .flat_map_iter(|&k| {
+                rows.rows_using(k).flat_map(move |i| {
+                    (rows.offsets[i]..rows.offsets[i + 1])
+                        .map(move |e| (k, i, rows.nodes[e] as usize))
+                })
+            })
+            .filter(|&(k, i, j)| {
+                i < j
+                    && k != i
+                    && k != j
+                    && (state.coupling[i] > 0.0 || state.coupling[j] > 0.0)
+                    && links.linked(i, j)
+                    && !share_element(i, j)
+                    && crate::fracture::passes_through(
+                        nodes[i],
+                        nodes[j],
+                        nodes[k],
+                        &rk.support[k],
+                        limit,
+                    )
+            })
+            .map(|(_, i, j)| (i, j))
+            .collect();
+        for (i, j) in crossing {
+            if links.cut(i, j) {
+                touched.extend([i, j]);
+            }
+        }
+    }
+    // Every point whose stencil or row of Λ used a broken point.
+    for &k in &broken {
+        touched.push(k);
+        touched.extend(ni.points.rows_using(k));
+    }
+    if let Some(rk) = map {
+        let mut is_broken = vec![false; model.points()];
+        for &k in &broken {
+            is_broken[k] = true;
+        }
+        touched.extend(
+            rk.lambda_rows
+                .iter()
+                .enumerate()
+                .filter(|(_, row)| row.iter().any(|&(j, _)| is_broken[j]))
+                .map(|(k, _)| k),
+        );
+    }
+    touched.sort_unstable();
+    touched.dedup();
+    touched
+}
+
+/// The distance, in node spacings, within which a link between RK points that passes a failed
+/// point breaks ([`crate::fracture`]).
+const VISIBILITY: f64 = 0.75;
 
 /// Overwrites the prescribed velocity components at time `t`. With `work`, adds the work of
 /// the reaction impulses m Δv · ½(v^{n−½} + v^{n+½}) to the external work.
@@ -1014,9 +1322,9 @@ fn apply_kinematic(
 /// the net forces at the current positions.
 pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), Failure> {
     let ni = state
-        .rk
+        .stencils
         .as_ref()
-        .map_or(&model.integration, |rk| &rk.integration);
+        .map_or(&model.integration, |s| &s.integration);
     let alpha = model.controls.stabilization;
     let (c_l, c_q) = (model.controls.bulk_linear, model.controls.bulk_quadratic);
     let (x, v) = match &state.coefficients {
@@ -1024,6 +1332,7 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
         None => (&state.x, &state.v),
     };
     let time = state.time;
+    let failed = state.links.as_ref().map(|l| &l.failed[..]);
     let mut subcell_slices = split_by_offsets(&mut state.subcell_tensor, &ni.subcell_offsets);
     let mut subcell_stress_slices =
         split_by_offsets(&mut state.subcell_stress, &ni.subcell_offsets);
@@ -1037,7 +1346,16 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
         .enumerate()
         .for_each(
             |(i, ((((work, sigma), history), subcell_tensor), subcell_stress))| {
+                let volume = ni.volume[i];
+                if volume == 0.0 {
+                    // A free point: no stencil, no stress, no force of its own.
+                    work.tensor = Mat3::zeros();
+                    work.inverted = None;
+                    subcell_tensor.fill(Mat3::zeros());
+                    return;
+                }
                 let material = model.material_of(i);
+                let failed = failed.is_some_and(|f| f[i]);
                 let (f, f_dot) = ni.points.gradients(i, x, v);
                 let det = f.determinant();
                 work.def_grad = f;
@@ -1046,7 +1364,6 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                     work.inverted = Some(("point", det));
                     return;
                 };
-                let volume = ni.volume[i];
                 let range = ni.subcell_offsets[i]..ni.subcell_offsets[i + 1];
                 let (lambda, mu) = material.elastic().lame();
                 // Without a step (t = 0, or forces re-evaluated after a conversion) the stress,
@@ -1074,6 +1391,9 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                         &(d * dt),
                         dt,
                     );
+                    if failed {
+                        *sigma = crate::fracture::failed_stress(sigma);
+                    }
                     increments[0] = volume * j_mid * 0.5 * (before + *sigma).dot(&d) * dt;
                     let trace_d = d.trace();
                     work.trace_d = trace_d;
@@ -1085,7 +1405,11 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                     }
                     // The force at tⁿ carried the previous q, the force at tⁿ⁺¹ carries this one.
                     increments[2] = -volume * j_mid * 0.5 * (work.q + q) * trace_d * dt;
-                    cap = material.flow_stress(&history[..material.variables().len()]);
+                    cap = if failed {
+                        Some(0.0)
+                    } else {
+                        material.flow_stress(&history[..material.variables().len()])
+                    };
                     let l_end = f_dot * f_inv;
                     rotation_and_rate = Some((rotation, 0.5 * (l_end + l_end.transpose()), j_mid));
                 }
@@ -1093,13 +1417,19 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                 let f_inv_t = f_inv.transpose();
                 let mut subcell_sum = Mat3::zeros();
                 for (slot, k) in range.enumerate() {
+                    let vk = ni.subcell_volume[k];
+                    if vk == 0.0 {
+                        // The octant of a dead element.
+                        subcell_tensor[slot] = Mat3::zeros();
+                        subcell_stress[slot] = Mat3::zeros();
+                        continue;
+                    }
                     let (fk, fk_dot) = ni.subcells.gradients(k, x, v);
                     let det_k = fk.determinant();
                     let (true, Some(fk_inv)) = (is_positive(det_k), fk.try_inverse()) else {
                         work.inverted = Some(("octant", det_k));
                         return;
                     };
-                    let vk = ni.subcell_volume[k];
                     let tau = &mut subcell_stress[slot];
                     if let Some((rotation, d_end, j_mid)) = rotation_and_rate {
                         let lk = fk_dot * fk_inv;
@@ -1115,6 +1445,9 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                             if vm > cap {
                                 *tau -= dev * (1.0 - cap / vm);
                             }
+                        }
+                        if failed {
+                            *tau = crate::fracture::failed_stress(tau);
                         }
                         increments[1] += vk * j_mid * 0.5 * (old + *tau).dot(&strain);
                     }
@@ -1169,7 +1502,10 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
             + ni.subcells.gather(j, |row| subcell_tensor[row])
     };
     let external = &state.external;
-    match (&state.rk, &mut state.coefficients) {
+    match (
+        state.stencils.as_ref().and_then(|s| s.rk.as_ref()),
+        &mut state.coefficients,
+    ) {
         (Some(rk), Some(c)) => {
             let coefficient_force: Vec<Vec3> = (0..state.force.len())
                 .into_par_iter()
@@ -1240,8 +1576,12 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, Limiter), 
         .par_iter()
         .enumerate()
         .map(|(e, hex)| {
+            if state.links.as_ref().is_some_and(|l| !l.alive[e]) {
+                // A dead element carries nothing.
+                return (f64::INFINITY, e, 0.0);
+            }
             let coupling = hex.iter().map(|&i| state.coupling[i]).fold(1.0, f64::min);
-            if coupling == 1.0 && state.rk.is_some() {
+            if coupling == 1.0 && state.coefficients.is_some() {
                 // Only RK particles: their own step below, the element is not needed.
                 return (f64::INFINITY, e, 0.0);
             }
@@ -1270,13 +1610,17 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, Limiter), 
         });
     }
     let mut limit = (dt, Limiter::Element(element));
-    if state.rk.is_some() {
+    if state.coefficients.is_some() {
+        let ni = state
+            .stencils
+            .as_ref()
+            .map_or(&model.integration, |s| &s.integration);
         let (dt_point, point) = state
             .points
             .par_iter()
             .enumerate()
             .map(|(i, work)| {
-                if state.coupling[i] == 0.0 {
+                if state.coupling[i] == 0.0 || ni.volume[i] == 0.0 {
                     return (f64::INFINITY, i);
                 }
                 let f = work.def_grad;

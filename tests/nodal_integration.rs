@@ -80,7 +80,7 @@ fn linear_field_forces(model: &kcview::solver::Model) -> (Vec<Vec3>, Mat3) {
     let f = state.points[0].def_grad;
     let piola = f.determinant() * state.stress[0] * f.try_inverse().unwrap().transpose();
     let nodal: Vec<Vec3> = state.force.iter().map(|f| -f).collect();
-    let forces = match &state.rk {
+    let forces = match state.stencils.as_ref().and_then(|s| s.rk.as_ref()) {
         Some(rk) => {
             let mut coefficient = vec![Vec3::zeros(); nodal.len()];
             rk.map.apply_transposed(&nodal, &mut coefficient);

@@ -64,10 +64,11 @@ fn round_trip(method: &str) -> std::collections::BTreeMap<String, Vec<f32>> {
     assert_eq!(outcome, Outcome::Completed);
     let last = back.frames.last().unwrap();
     assert_eq!(last.step as u64, state.step);
+    let fragments = state.fragments(&model);
     for field in output::FIELDS {
         assert_eq!(
             last.fields[*field],
-            output::point_field(&model, &state, field),
+            output::point_field(&model, &state, &fragments.of_point, field),
             "field {field}"
         );
     }

@@ -393,7 +393,7 @@ fn coupled_without_conversion_is_fe() {
         "method=\"coupled\"",
         "trigger=[{variable=\"plastic_strain\", threshold=1e9}]",
     ]);
-    assert!(coupled.conversions.is_empty() && coupled.rk.is_none());
+    assert!(coupled.conversions.is_empty() && coupled.stencils.is_none());
     assert_eq!(fe.step, coupled.step);
     let bits = |s: &State| {
         s.x.iter()
