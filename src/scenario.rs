@@ -16,6 +16,10 @@ use crate::Vec3;
 
 /// The built-in scenarios: (name, TOML text).
 pub const BUILT_IN: &[(&str, &str)] = &[
+    (
+        "bar-pull-apart",
+        include_str!("../scenarios/bar-pull-apart.toml"),
+    ),
     ("elastic-bar", include_str!("../scenarios/elastic-bar.toml")),
     ("taylor-bar", include_str!("../scenarios/taylor-bar.toml")),
 ];

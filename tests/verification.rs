@@ -234,7 +234,20 @@ fn assert_thread_independent(method: &str, threads: &[usize]) {
     if method == "coupled" {
         overrides.push(TRIGGER.to_string());
     }
-    let loaded = scenario::load("taylor-bar", &overrides).unwrap();
+    assert_scenario_thread_independent("taylor-bar", &overrides, 4096, threads);
+}
+
+/// The scenario `name` with `overrides` (more than `points` points) gives bit-identical
+/// positions, velocities, RK coefficients, stresses, histories, energies, conversions, links
+/// and fragments on 1 thread and on each of `threads`.
+fn assert_scenario_thread_independent(
+    name: &str,
+    overrides: &[String],
+    points: usize,
+    threads: &[usize],
+) {
+    let loaded = scenario::load(name, overrides).unwrap();
+    let method = loaded.scenario.method.name();
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -242,13 +255,14 @@ fn assert_thread_independent(method: &str, threads: &[usize]) {
             .unwrap();
         pool.install(|| {
             let (model, mut state) = loaded.build().unwrap();
-            assert!(model.points() > 4096);
+            assert!(model.points() > points);
             let (outcome, _) = run_to_end(&loaded, &model, &mut state, |_| {});
             assert_eq!(outcome, Outcome::Completed);
             let e = state.energies(&model);
             let energies =
                 [e.kinetic, e.internal, e.stabilization, e.viscous, e.contact].map(f64::to_bits);
-            (state, energies)
+            let fragments = state.fragments(&model).of_point;
+            (state, (energies, fragments))
         })
     };
     let bits = |v: &[Vec3]| {
@@ -263,6 +277,12 @@ fn assert_thread_independent(method: &str, threads: &[usize]) {
     };
     let (a, ea) = run(1);
     assert!(a.step > 100);
+    if a.links.is_some() {
+        assert!(
+            ea.1.iter().any(|&f| f != 0),
+            "the body breaks within the run"
+        );
+    }
     if method == "coupled" {
         assert!(
             !a.conversions.is_empty(),
@@ -312,8 +332,18 @@ fn assert_thread_independent(method: &str, threads: &[usize]) {
             b.history.iter().map(|h| h.to_bits()).collect::<Vec<_>>(),
             "{threads} threads: histories"
         );
-        assert_eq!(ea, eb, "{threads} threads: energies");
+        assert_eq!(ea.0, eb.0, "{threads} threads: energies");
+        assert_eq!(ea.1, eb.1, "{threads} threads: fragments");
+        assert_eq!(a.links, b.links, "{threads} threads: links");
     }
+}
+
+/// Determinism of fracture (failures, dead elements, cut links, fragments) through
+/// conversion: the coupled bar pulled apart on 1 and 2 threads is bit-identical.
+#[test]
+fn coupled_fracture_one_and_two_threads_are_bit_identical() {
+    let overrides = ["method=\"coupled\"".to_string()];
+    assert_scenario_thread_independent("bar-pull-apart", &overrides, 1000, &[2]);
 }
 
 /// Determinism of FE points: 1, 2 and 3 threads are bit-identical.

@@ -1,0 +1,148 @@
+//! Failure, broken links and fragments ([`kcview::fracture`]): a bar pulled apart at high
+//! rate, in FE and in coupled mode.
+
+mod common;
+
+use common::run_to_end;
+use kcview::run::Outcome;
+use kcview::scenario;
+use kcview::solver::{Model, State};
+use kcview::Vec3;
+
+/// Momentum Σ m v and its scale Σ m |v|.
+fn momentum(model: &Model, state: &State, points: impl Iterator<Item = usize>) -> (Vec3, f64) {
+    points.fold((Vec3::zeros(), 0.0), |(p, s), i| {
+        let m = model.mass[i];
+        (p + m * state.v[i], s + m * state.v[i].norm())
+    })
+}
+
+/// The bar of `bar-pull-apart` (20 × 2 × 2 mm, 40 × 4 × 4 divisions, halves at ±60 m/s,
+/// failure at ε̄ᵖ = 5 %) with `method`:
+/// - it breaks into the expected pieces: the two halves (the 500 points on each side of the
+///   middle plane, half the body's mass each, moving apart) and single-point debris, all of
+///   it on the middle plane;
+/// - the fragments' masses add up to the body's mass (1e-12 relative);
+/// - the momentum Σ m v stays zero through conversion and fragmentation: |Σ m v| below 1e-10
+///   of Σ m |v| at every step;
+/// - no force acts across the crack: once the halves are apart, the net force on each half
+///   is below 1e-10 of the sum of its nodal force magnitudes, and the force on a debris point
+///   below 1e-10 of the largest nodal force (exactly zero for FE; RK nodal forces come from
+///   the iterative solve Λᵀ f_u = f_d to a relative residual of 1e-12).
+fn assert_pulled_apart(method: &str) {
+    let loaded = scenario::load("bar-pull-apart", &[format!("method=\"{method}\"")]).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let body: f64 = model.mass.iter().sum();
+    let nodes = &model.mesh.nodes;
+    let spacing = 0.5e-3;
+    let side = |i: usize| {
+        if nodes[i].x < -0.25 * spacing {
+            0
+        } else if nodes[i].x > 0.25 * spacing {
+            1
+        } else {
+            2
+        }
+    };
+    let mut worst_momentum: f64 = 0.0;
+    let mut worst_crack_force: f64 = 0.0;
+    let mut apart_at = None;
+    let (outcome, _) = run_to_end(&loaded, &model, &mut state, |s| {
+        let (p, scale) = momentum(&model, s, 0..model.points());
+        worst_momentum = worst_momentum.max(p.norm() / scale);
+        let fragments = s.fragments(&model);
+        let halves_apart = fragments.of_point[nodes.len() - 1] != fragments.of_point[0];
+        if !halves_apart {
+            return;
+        }
+        apart_at.get_or_insert(s.time);
+        for half in [0, 1] {
+            let members = (0..model.points()).filter(|&i| side(i) == half);
+            let (net, magnitude) = members.fold((Vec3::zeros(), 0.0), |(f, m), i| {
+                (f + s.force[i], m + s.force[i].norm())
+            });
+            worst_crack_force = worst_crack_force.max(net.norm() / magnitude);
+        }
+        let links = s.links.as_ref().unwrap();
+        let largest = s.force.iter().map(|f| f.norm()).fold(0.0, f64::max);
+        for i in (0..model.points()).filter(|&i| links.eroded[i]) {
+            assert!(
+                s.force[i].norm() <= 1e-10 * largest,
+                "debris point {i} at t = {:e}: {:?}",
+                s.time,
+                s.force[i]
+            );
+        }
+    });
+    assert_eq!(outcome, Outcome::Completed, "{method}");
+    if method == "coupled" {
+        assert!(!state.conversions.is_empty(), "the neck converts to RK");
+    }
+    let apart_at = apart_at.unwrap_or_else(|| panic!("{method}: the bar did not break"));
+    assert!(
+        apart_at < 0.5 * loaded.scenario.end_time,
+        "{method}: apart at {apart_at:e} s"
+    );
+    let fragments = state.fragments(&model);
+    let mut pieces: Vec<_> = fragments.list.iter().filter(|f| f.points > 1).collect();
+    pieces.sort_by(|a, b| a.centroid.x.total_cmp(&b.centroid.x));
+    assert_eq!(pieces.len(), 2, "{method}: {:?}", fragments.list);
+    for (half, piece) in pieces.iter().enumerate() {
+        let members: Vec<usize> = (0..model.points()).filter(|&i| side(i) == half).collect();
+        assert_eq!(piece.points, members.len(), "{method}: half {half}");
+        assert!(members.iter().all(|&i| fragments.of_point[i] == piece.id));
+        assert!(
+            (piece.mass / (0.5 * body) - 1.0).abs() < 0.1,
+            "{method}: {piece:?}"
+        );
+        let outward = if half == 0 { -1.0 } else { 1.0 };
+        assert!(outward * piece.velocity.x > 10.0, "{method}: {piece:?}");
+    }
+    for f in fragments.list.iter().filter(|f| f.points == 1) {
+        assert_eq!(
+            side(f.id),
+            2,
+            "{method}: debris off the middle plane: {f:?}"
+        );
+    }
+    let total: f64 = fragments.list.iter().map(|f| f.mass).sum();
+    assert!(
+        (total / body - 1.0).abs() < 1e-12,
+        "{method}: mass {total:e} of {body:e}"
+    );
+    assert!(
+        worst_momentum < 1e-10,
+        "{method}: momentum {worst_momentum:e}"
+    );
+    assert!(
+        worst_crack_force < 1e-10,
+        "{method}: net force on a half {worst_crack_force:e}"
+    );
+}
+
+#[test]
+fn fe_bar_pulled_apart_breaks_into_its_halves() {
+    assert_pulled_apart("fe");
+}
+
+#[test]
+fn coupled_bar_pulled_apart_breaks_into_its_halves() {
+    assert_pulled_apart("coupled");
+}
+
+/// Without a failure criterion the same bar only stretches: one fragment.
+#[test]
+fn without_failure_the_bar_holds() {
+    let loaded = scenario::load(
+        "bar-pull-apart",
+        &["fracture={link_stretch=3.0}".to_string()],
+    )
+    .unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let (outcome, _) = run_to_end(&loaded, &model, &mut state, |_| {});
+    assert_eq!(outcome, Outcome::Completed);
+    let fragments = state.fragments(&model);
+    assert_eq!(fragments.list.len(), 1);
+    let links = state.links.as_ref().unwrap();
+    assert!(links.alive.iter().all(|&a| a));
+}
