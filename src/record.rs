@@ -15,7 +15,7 @@
 //! | `world/points` | `Points3D`: positions and colours per frame, radii and class ids static; a `Sim` archetype with one f32 component per field (`Sim:R`, `Sim:plastic_strain`, ...); one colour variant per extra colour field (`PlasticStrainColors:colors`, ...) |
 //! | `world/fe_surface` | `Mesh3D`: triangle indices static; vertex positions (all points) and vertex colours per frame |
 //! | `world/rigid/wall_{i}` | square outline (`LineStrips3D`) and a two-triangle `Mesh3D`, static |
-//! | `world/fragments` | `Points3D` per frame: one point per fragment at its centroid, radius from its mass, in its fragment colour, labelled with id and mass |
+//! | `world/fragments` | `Points3D` per frame: one point per fragment at its centroid, radius from its mass, in its fragment colour; pieces of more than one point labelled with id, mass and points |
 //! | `events` | `TextLog`: conversion, failure and erosion events, each at its own simulated time |
 //! | `metrics/<suffix>` | `Scalars` sent in columns; `SeriesLines` style (static) for `metrics/energy/*` |
 //! | `metrics/fragments/count` | `Scalars`: the number of fragments, per frame |
@@ -832,11 +832,14 @@ impl Recorder {
         });
         let centroids = Points3D::new(fragments.iter().map(|f| f.centroid))
             .with_colors(colors)
-            .with_labels(
-                fragments
-                    .iter()
-                    .map(|f| format!("fragment {}: {:.3e} kg, {} points", f.id, f.mass, f.points)),
-            )
+            .with_labels(fragments.iter().map(|f| {
+                // Single-point debris unlabelled: there may be thousands.
+                if f.points > 1 {
+                    format!("fragment {}: {:.3e} kg, {} points", f.id, f.mass, f.points)
+                } else {
+                    String::new()
+                }
+            }))
             .with_radii(fragments.iter().map(|f| {
                 // Grows with the cube root of the mass fraction, so volume reads as mass.
                 rerun::components::Radius::new_ui_points(
@@ -1016,13 +1019,19 @@ pub fn mass_histogram(masses: impl Iterator<Item = f64>, total: f64) -> [u32; 6]
     bins
 }
 
-/// A distinct colour for a category value (a fragment id): hues spaced by the golden angle,
-/// so neighbouring ids differ clearly; grey for a non-finite value.
+/// A colour for a category value (a fragment id): a hue drawn from a hash of the value
+/// (SplitMix64), so that ids that are close or in arithmetic progression (the smallest point
+/// indices of the pieces of a regular mesh) still get unrelated hues; grey for a non-finite
+/// value.
 pub fn category_color(value: f32) -> [u8; 3] {
     if !value.is_finite() {
         return INVALID_COLOR;
     }
-    let hue = (f64::from(value) * 0.618_033_988_749_895).rem_euclid(1.0) * 6.0;
+    let mut z = u64::from(value.to_bits()).wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    let hue = (z >> 11) as f64 / (1u64 << 53) as f64 * 6.0;
     let (saturation, brightness) = (0.75, 0.9);
     let sector = hue.floor();
     let f = hue - sector;

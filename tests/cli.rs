@@ -156,7 +156,13 @@ fn ill_conditioned_rk_supports_are_a_clean_error() {
 fn unknown_scenario_and_missing_file() {
     let (code, _, err) = kcview(&["check", "no-such-scenario"]);
     assert_clean_failure(code, &err);
-    assert!(err.contains("'no-such-scenario' is neither a built-in scenario (elastic-bar, taylor-bar) nor a file"), "{err}");
+    assert!(
+        err.contains(
+            "'no-such-scenario' is neither a built-in scenario \
+             (bar-pull-apart, elastic-bar, taylor-bar) nor a file"
+        ),
+        "{err}"
+    );
 }
 
 #[test]
@@ -165,10 +171,11 @@ fn list_and_check_built_ins() {
     assert_eq!(code, 0, "{err}");
     assert!(
         out.lines().any(|l| l.starts_with("elastic-bar"))
-            && out.lines().any(|l| l.starts_with("taylor-bar")),
+            && out.lines().any(|l| l.starts_with("taylor-bar"))
+            && out.lines().any(|l| l.starts_with("bar-pull-apart")),
         "{out}"
     );
-    for name in ["elastic-bar", "taylor-bar"] {
+    for name in ["bar-pull-apart", "elastic-bar", "taylor-bar"] {
         let (code, out, err) = kcview(&["check", name]);
         assert_eq!(code, 0, "{err}");
         assert!(out.contains("valid"), "{out}");
