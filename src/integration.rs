@@ -122,6 +122,57 @@ impl Stencils {
             }
             offsets.push(nodes.len());
         }
+        Stencils::indexed(offsets, nodes, weights, node_count)
+    }
+
+    /// These stencils with the rows `replaced` (`(row, entries)`, in increasing row order)
+    /// swapped in: the other rows are copied in blocks, and the transposed index rebuilt.
+    pub fn with_rows_replaced<'r>(
+        &self,
+        replaced: impl IntoIterator<Item = (usize, &'r [(usize, Vec3)])>,
+        node_count: usize,
+    ) -> Stencils {
+        let replaced: Vec<_> = replaced.into_iter().collect();
+        let entries = replaced.iter().fold(self.nodes.len(), |n, &(r, row)| {
+            n + row.len() - (self.offsets[r + 1] - self.offsets[r])
+        });
+        let mut offsets = Vec::with_capacity(self.offsets.len());
+        let mut nodes = Vec::with_capacity(entries);
+        let mut weights = Vec::with_capacity(entries);
+        offsets.push(0);
+        let copy_until = |offsets: &mut Vec<usize>,
+                          nodes: &mut Vec<u32>,
+                          weights: &mut Vec<Vec3>,
+                          from: usize,
+                          to: usize| {
+            let (first, last) = (self.offsets[from], self.offsets[to]);
+            let base = nodes.len();
+            nodes.extend_from_slice(&self.nodes[first..last]);
+            weights.extend_from_slice(&self.weights[first..last]);
+            offsets.extend(self.offsets[from + 1..=to].iter().map(|o| o - first + base));
+        };
+        let mut next = 0;
+        for (r, row) in replaced {
+            assert!(r >= next, "replaced rows must be in increasing order");
+            copy_until(&mut offsets, &mut nodes, &mut weights, next, r);
+            for &(j, g) in row {
+                nodes.push(j as u32);
+                weights.push(g);
+            }
+            offsets.push(nodes.len());
+            next = r + 1;
+        }
+        copy_until(&mut offsets, &mut nodes, &mut weights, next, self.rows());
+        Stencils::indexed(offsets, nodes, weights, node_count)
+    }
+
+    /// The stencils of CSR arrays, with their transposed index.
+    fn indexed(
+        offsets: Vec<usize>,
+        nodes: Vec<u32>,
+        weights: Vec<Vec3>,
+        node_count: usize,
+    ) -> Stencils {
         let mut counts = vec![0usize; node_count + 1];
         for &j in &nodes {
             counts[j as usize + 1] += 1;
@@ -133,7 +184,7 @@ impl Stencils {
         let mut fill = counts;
         let mut by_node_rows = vec![0u32; nodes.len()];
         let mut by_node_entries = vec![0u32; nodes.len()];
-        for r in 0..rows.len() {
+        for r in 0..offsets.len() - 1 {
             for e in offsets[r]..offsets[r + 1] {
                 let j = nodes[e] as usize;
                 by_node_rows[fill[j]] = r as u32;
@@ -149,17 +200,6 @@ impl Stencils {
             by_node_rows,
             by_node_entries,
         }
-    }
-
-    /// The rows as `(node, weight)` pairs (the inverse of [`Stencils::from_rows`]).
-    pub fn to_rows(&self) -> StencilRows {
-        (0..self.rows())
-            .map(|r| {
-                (self.offsets[r]..self.offsets[r + 1])
-                    .map(|e| (self.nodes[e] as usize, self.weights[e]))
-                    .collect()
-            })
-            .collect()
     }
 
     /// Memory held by the arrays (bytes).

@@ -214,6 +214,22 @@ pub fn shape_functions(
     phi: &mut Vec<f64>,
     grad: &mut Vec<Vec3>,
 ) -> Result<(), IllConditioned> {
+    let candidate = |k: usize| (candidates[k].0, &candidates[k].1);
+    evaluate(x, scale, candidates.len(), candidate, phi, Some(grad))
+}
+
+/// [`shape_functions`] for candidates given by index, the gradients only when `grad` is
+/// given (the stencils need values only: they integrate Φ n over octant faces). Kernel values
+/// and gradients are kept in `phi` and `grad` until the correction turns them into φ and ∇φ,
+/// so a call allocates nothing once the buffers have grown.
+fn evaluate<'s>(
+    x: Vec3,
+    scale: Vec3,
+    count: usize,
+    candidate: impl Fn(usize) -> (Vec3, &'s Support),
+    phi: &mut Vec<f64>,
+    mut grad: Option<&mut Vec<Vec3>>,
+) -> Result<(), IllConditioned> {
     let basis = |y: Vec3| Vector4::new(1.0, y.x / scale.x, y.y / scale.y, y.z / scale.z);
     let basis_derivative = |i: usize| {
         let mut e = Vector4::zeros();
@@ -222,21 +238,31 @@ pub fn shape_functions(
     };
     let mut m = Matrix4::zeros();
     let mut dm = [Matrix4::zeros(); 3];
-    let mut kernels = Vec::with_capacity(candidates.len());
+    phi.clear();
+    if let Some(grad) = grad.as_deref_mut() {
+        grad.clear();
+    }
     let mut neighbours = 0;
-    for (xj, a) in candidates {
+    for k in 0..count {
+        let (xj, a) = candidate(k);
         let y = x - xj;
         let (w, dw) = kernel(y, a);
-        kernels.push((w, dw));
+        phi.push(w);
+        if let Some(grad) = grad.as_deref_mut() {
+            grad.push(dw);
+        }
         if w == 0.0 {
             continue;
         }
         neighbours += 1;
         let h = basis(y);
-        m += h * h.transpose() * w;
-        for i in 0..3 {
-            let hi = basis_derivative(i);
-            dm[i] += (hi * h.transpose() + h * hi.transpose()) * w + h * h.transpose() * dw[i];
+        let hh = h * h.transpose();
+        m += hh * w;
+        if grad.is_some() {
+            for i in 0..3 {
+                let hi = basis_derivative(i);
+                dm[i] += (hi * h.transpose() + h * hi.transpose()) * w + hh * dw[i];
+            }
         }
     }
     let norm1 = |a: &Matrix4<f64>| {
@@ -256,20 +282,20 @@ pub fn shape_functions(
     };
     let b = inverse * Vector4::new(1.0, 0.0, 0.0, 0.0);
     let db: [Vector4<f64>; 3] = std::array::from_fn(|i| -(inverse * (dm[i] * b)));
-    phi.clear();
-    grad.clear();
-    for (&(xj, _), &(w, dw)) in candidates.iter().zip(&kernels) {
+    for k in 0..count {
+        let w = phi[k];
         if w == 0.0 {
-            phi.push(0.0);
-            grad.push(Vec3::zeros());
             continue;
         }
-        let h = basis(x - xj);
+        let h = basis(x - candidate(k).0);
         let c = b.dot(&h);
-        phi.push(c * w);
-        grad.push(Vec3::from_fn(|i, _| {
-            db[i].dot(&h) * w + b.dot(&basis_derivative(i)) * w + c * dw[i]
-        }));
+        phi[k] = c * w;
+        if let Some(grad) = grad.as_deref_mut() {
+            let dw = grad[k];
+            grad[k] = Vec3::from_fn(|i, _| {
+                db[i].dot(&h) * w + b.dot(&basis_derivative(i)) * w + c * dw[i]
+            });
+        }
     }
     Ok(())
 }
@@ -384,9 +410,54 @@ impl<'a> Neighbours<'a> {
             positions,
             x,
             self.reach,
-            |j| support[j].z(x - positions[j]) < 1.0,
+            |j| {
+                // The support's bounding box first: most candidates of the grid cells lie
+                // outside it, and the test is three comparisons.
+                let y = x - positions[j];
+                let reach = &support[j].reach;
+                (0..3).all(|a| y[a].abs() < reach[a]) && support[j].z(y) < 1.0
+            },
             out,
         );
+    }
+
+    /// Fills `out` with the nodes J that `keep` accepts whose support may cover a point of
+    /// the box of corners `lo`, `hi` (their support's bounding box meets it), in increasing
+    /// order: the candidates of every point in the box.
+    pub fn near_box(&self, lo: Vec3, hi: Vec3, keep: impl Fn(usize) -> bool, out: &mut Vec<usize>) {
+        let (centre, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+        let (positions, support) = (self.positions, self.support);
+        self.grid.within(
+            positions,
+            centre,
+            half + self.reach,
+            |j| {
+                let y = centre - positions[j];
+                (0..3).all(|a| y[a].abs() < half[a] + support[j].reach[a]) && keep(j)
+            },
+            out,
+        );
+    }
+
+    /// The shape function values at `x` (basis scale `scale`) of the nodes among `candidates`
+    /// (sorted; from [`Neighbours::near_box`]) whose support covers it: fills `near` with the
+    /// nodes and `phi` with their values.
+    pub fn values_among(
+        &self,
+        x: Vec3,
+        scale: Vec3,
+        candidates: &[usize],
+        near: &mut Vec<usize>,
+        phi: &mut Vec<f64>,
+    ) -> Result<(), IllConditioned> {
+        near.clear();
+        near.extend(candidates.iter().copied().filter(|&j| {
+            let y = x - self.positions[j];
+            let reach = &self.support[j].reach;
+            (0..3).all(|a| y[a].abs() < reach[a]) && self.support[j].z(y) < 1.0
+        }));
+        let candidate = |k: usize| (self.positions[near[k]], &self.support[near[k]]);
+        evaluate(x, scale, near.len(), candidate, phi, None)
     }
 
     /// The shape functions at `x` (basis scale `scale`) of the nodes covering it that `keep`
@@ -400,13 +471,34 @@ impl<'a> Neighbours<'a> {
         phi: &mut Vec<f64>,
         grad: &mut Vec<Vec3>,
     ) -> Result<(), IllConditioned> {
+        self.evaluate(x, scale, keep, near, phi, Some(grad))
+    }
+
+    /// The values of [`Neighbours::shape_functions`] without the gradients.
+    pub fn shape_values(
+        &self,
+        x: Vec3,
+        scale: Vec3,
+        keep: impl Fn(usize) -> bool,
+        near: &mut Vec<usize>,
+        phi: &mut Vec<f64>,
+    ) -> Result<(), IllConditioned> {
+        self.evaluate(x, scale, keep, near, phi, None)
+    }
+
+    fn evaluate(
+        &self,
+        x: Vec3,
+        scale: Vec3,
+        keep: impl Fn(usize) -> bool,
+        near: &mut Vec<usize>,
+        phi: &mut Vec<f64>,
+        grad: Option<&mut Vec<Vec3>>,
+    ) -> Result<(), IllConditioned> {
         self.covering(x, near);
         near.retain(|&j| keep(j));
-        let candidates: Vec<(Vec3, Support)> = near
-            .iter()
-            .map(|&j| (self.positions[j], self.support[j]))
-            .collect();
-        shape_functions(x, scale, &candidates, phi, grad)
+        let candidate = |k: usize| (self.positions[near[k]], &self.support[near[k]]);
+        evaluate(x, scale, near.len(), candidate, phi, grad)
     }
 }
 
@@ -470,17 +562,17 @@ pub fn octant_face_points(x: &[Vec3; 8], corner: usize) -> [FacePoint; 24] {
 /// Calls `add(J, Φ_J(x))` for the coupled shape functions at face point `fp` of the element
 /// with nodes `hex`: Φ_J = (1 − R) N_J + R φ_J (DESIGN §2.4), R(x) = Σ_b N_b(x) R_b the
 /// element's interpolation of the nodal coupling field (R ≡ 1 without one). The RK functions
-/// are evaluated only where R(x) > 0, over the kernel neighbours `keep` accepts; `scale` is
-/// their basis scaling.
+/// are evaluated only where R(x) > 0, over the kernel neighbours among `candidates` (the
+/// octant's, [`octant_candidates`]); `scale` is their basis scaling.
 #[allow(clippy::too_many_arguments)]
 fn coupled_values(
     neighbours: Option<&Neighbours>,
     scale: Vec3,
-    keep: impl Fn(usize) -> bool,
+    candidates: &[usize],
     hex: &[usize; 8],
     fp: &FacePoint,
     coupling: Option<&[f64]>,
-    scratch: &mut (Vec<usize>, Vec<f64>, Vec<Vec3>),
+    scratch: &mut (Vec<usize>, Vec<f64>),
     mut add: impl FnMut(usize, f64),
 ) -> Result<(), IllConditioned> {
     let r = coupling.map_or(1.0, |c| (0..8).map(|b| fp.shape[b] * c[hex[b]]).sum());
@@ -490,15 +582,42 @@ fn coupled_values(
         }
     }
     if r > 0.0 {
-        let (near, phi, grad) = scratch;
-        neighbours
-            .expect("R > 0 needs RK supports")
-            .shape_functions(fp.position, scale, keep, near, phi, grad)?;
+        let (near, phi) = scratch;
+        neighbours.expect("R > 0 needs RK supports").values_among(
+            fp.position,
+            scale,
+            candidates,
+            near,
+            phi,
+        )?;
         for (&j, &f) in near.iter().zip(phi.iter()) {
             add(j, r * f);
         }
     }
     Ok(())
+}
+
+/// Fills `out` with the RK candidates that `keep` accepts for the face points `points` of an
+/// octant (one grid query per octant rather than per point); left empty where no face point
+/// has R > 0, or without RK supports.
+fn octant_candidates(
+    neighbours: Option<&Neighbours>,
+    points: &[FacePoint],
+    hex: &[usize; 8],
+    coupling: Option<&[f64]>,
+    keep: impl Fn(usize) -> bool,
+    out: &mut Vec<usize>,
+) {
+    out.clear();
+    let Some(neighbours) = neighbours else {
+        return;
+    };
+    if coupling.is_some_and(|c| hex.iter().all(|&n| c[n] == 0.0)) {
+        return;
+    }
+    let (lo, hi) =
+        crate::mesh::bounding_box(&points.iter().map(|p| p.position).collect::<Vec<_>>());
+    neighbours.near_box(lo, hi, keep, out);
 }
 
 /// Gradient stencils of the coupled functions Φ_J = (1 − R) N_J + R φ_J (the RK functions
@@ -554,7 +673,8 @@ pub fn smoothed_rows(
         .par_iter()
         .map(|&i| {
             let adjacent = &adjacent[i];
-            let mut scratch = (Vec::new(), Vec::new(), Vec::new());
+            let mut scratch = (Vec::new(), Vec::new());
+            let mut candidates = Vec::new();
             let mut point: std::collections::BTreeMap<usize, Vec3> = Default::default();
             let mut cells = Vec::with_capacity(adjacent.len());
             let keep = |j: usize| links.is_none_or(|l| l.linked(i, j));
@@ -567,11 +687,20 @@ pub fn smoothed_rows(
                 }
                 let hex = &mesh.hexes[e];
                 let mut cell: std::collections::BTreeMap<usize, Vec3> = Default::default();
-                for fp in octant_face_points(&hex.map(|n| mesh.nodes[n]), a) {
+                let face_points = octant_face_points(&hex.map(|n| mesh.nodes[n]), a);
+                octant_candidates(
+                    neighbours.as_ref(),
+                    &face_points,
+                    hex,
+                    coupling,
+                    keep,
+                    &mut candidates,
+                );
+                for fp in face_points {
                     coupled_values(
                         neighbours.as_ref(),
                         scale,
-                        keep,
+                        &candidates,
                         hex,
                         &fp,
                         coupling,
@@ -632,16 +761,9 @@ pub fn nodal_value_rows(
             if r == 0.0 {
                 return Ok(vec![(i, 1.0)]);
             }
-            let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+            let (mut near, mut phi) = (Vec::new(), Vec::new());
             let keep = |j: usize| links.is_none_or(|l| l.linked(i, j));
-            let found = neighbours.shape_functions(
-                x,
-                support[i].reach,
-                keep,
-                &mut near,
-                &mut phi,
-                &mut grad,
-            );
+            let found = neighbours.shape_values(x, support[i].reach, keep, &mut near, &mut phi);
             match found {
                 Err(_) if links.is_some() => return Ok(vec![(i, 1.0)]),
                 other => other?,
@@ -684,13 +806,22 @@ pub fn boundary_integrals(
         })
         .collect();
     let neighbours = Neighbours::new(&mesh.nodes, support);
-    let mut scratch = (Vec::new(), Vec::new(), Vec::new());
+    let mut scratch = (Vec::new(), Vec::new());
+    let mut candidates = Vec::new();
     let mut boundary = vec![Vec3::zeros(); mesh.nodes.len()];
     for hex in &mesh.hexes {
         let x = hex.map(|i| mesh.nodes[i]);
         for corner in 0..8 {
             let c = crate::mesh::HEX_CORNERS[corner];
             let points = octant_face_points(&x, corner);
+            octant_candidates(
+                Some(&neighbours),
+                &points,
+                hex,
+                coupling,
+                |_| true,
+                &mut candidates,
+            );
             for axis in 0..3 {
                 // Only the octant face at the corner's ±1 can lie on an element face; it is
                 // on the body's boundary if that element face is.
@@ -709,7 +840,7 @@ pub fn boundary_integrals(
                     coupled_values(
                         Some(&neighbours),
                         support[hex[corner]].reach,
-                        |_| true,
+                        &candidates,
                         hex,
                         fp,
                         coupling,

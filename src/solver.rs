@@ -10,10 +10,12 @@
 //!    components; rigid walls remove the normal velocity that would carry a node through them
 //!    (kinematic contact, as LS-DYNA's planar rigid wall);
 //! 3. x^{n+1} = x^n + Δt^{n+½} v^{n+½};
-//! 4. at every point: F, Ḟ from the stencils, L = Ḟ F_{n+½}⁻¹, D, W; the material updates the
+//! 4. conversion triggers and failure criteria met by the last stress update fire, and the
+//!    stencils they touch are rebuilt ([`evolve`]; RK coefficients follow the nodal motion);
+//! 5. at every point: F, Ḟ from the stencils, L = Ḟ F_{n+½}⁻¹, D, W; the material updates the
 //!    Cauchy stress; bulk viscosity adds −q 1; P = J σ F⁻ᵀ; then the stabilization
 //!    ([`crate::integration`]) and the gather of f_int^{n+1};
-//! 5. the next time step from the deformed elements.
+//! 6. the next time step from the deformed elements.
 //!
 //! # Time step
 //!
@@ -229,18 +231,24 @@ impl LiveStencils {
         }
         let support = model.rk.as_ref().map_or(&[][..], |rk| &rk.support[..]);
         let rows = crate::rk::smoothed_rows(mesh, ni, support, Some(coupling), links, points)?;
-        let mut point_rows = ni.points.to_rows();
-        let mut subcell_rows = ni.subcells.to_rows();
-        for (&i, (point, cells)) in points.iter().zip(rows) {
-            point_rows[i] = point;
-            let first = ni.subcell_offsets[i];
-            for (slot, cell) in cells.into_iter().enumerate() {
-                subcell_rows[first + slot] = cell;
-            }
-        }
         let n = mesh.nodes.len();
-        ni.points = crate::integration::Stencils::from_rows(&point_rows, n);
-        ni.subcells = crate::integration::Stencils::from_rows(&subcell_rows, n);
+        ni.points = ni.points.with_rows_replaced(
+            points
+                .iter()
+                .zip(&rows)
+                .map(|(&i, (point, _))| (i, &point[..])),
+            n,
+        );
+        let offsets = &ni.subcell_offsets;
+        ni.subcells = ni.subcells.with_rows_replaced(
+            points.iter().zip(&rows).flat_map(|(&i, (_, cells))| {
+                cells
+                    .iter()
+                    .enumerate()
+                    .map(move |(slot, cell)| (offsets[i] + slot, &cell[..]))
+            }),
+            n,
+        );
         if self.rk.is_none() && nodes.iter().all(|&k| coupling[k] == 0.0) {
             return Ok(());
         }
@@ -940,7 +948,11 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
         .par_iter_mut()
         .zip(state.v.par_iter())
         .for_each(|(x, v)| *x += dt * v);
-    if let (Some(rk), Some(c)) = (
+    state.time += dt;
+    state.step += 1;
+    if evolve(model, state)? {
+        state.sync_coefficients(model)?;
+    } else if let (Some(rk), Some(c)) = (
         state.stencils.as_ref().and_then(|s| s.rk.as_ref()),
         &mut state.coefficients,
     ) {
@@ -948,18 +960,17 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
             .map
             .solve(&state.v, &mut c.v)
             .map_err(|error| Failure::Transform {
-                time: state.time + dt,
+                time: state.time,
                 error,
             })?;
-        c.total_iterations += c.iterations[0] as u64;
         c.x.par_iter_mut()
             .zip(c.v.par_iter())
             .for_each(|(x, v)| *x += dt * v);
     }
-    state.time += dt;
-    state.step += 1;
+    if let Some(c) = &mut state.coefficients {
+        c.total_iterations += c.iterations[0] as u64;
+    }
     compute_forces(model, state, dt)?;
-    evolve(model, state)?;
     let (dt_new, limiter) = stable_time_step(model, state)?;
     let limit = model.controls.min_time_step_ratio * state.dt_first;
     if dt_new < limit {
@@ -976,16 +987,18 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
     Ok(())
 }
 
-/// What the step's new state changes in the method: fires conversion triggers
-/// ([`fire_triggers`]) and breaks links ([`break_links`]); then rebuilds the stencils and the
-/// map of the points touched, brings the coefficients in line with the unchanged nodal motion,
-/// and re-evaluates the forces at the current state. Stresses and state variables are kept
-/// (no state transfer), so the nodal positions, velocities and momentum do not change.
-fn evolve(model: &Model, state: &mut State) -> Result<(), Failure> {
+/// What the last stress update changes in the method, at the start of a step's force
+/// evaluation (x at tⁿ⁺¹, the state variables of tⁿ): fires conversion triggers
+/// ([`fire_triggers`]) and breaks links ([`break_links`]), then rebuilds the stencils and the
+/// map of the points touched. Stresses and state variables are kept (no state transfer), the
+/// nodal positions, velocities and momentum do not change, and the step's forces are the first
+/// evaluated with the new stencils. Returns whether anything changed (the coefficients must
+/// then be solved for afresh).
+fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> {
     let converted = fire_triggers(model, state);
     let broken = break_links(model, state);
     if converted.is_empty() && broken.is_empty() {
-        return Ok(());
+        return Ok(false);
     }
     let mut points = element_neighbourhood(&model.mesh, &converted);
     points.extend(&broken);
@@ -1014,8 +1027,7 @@ fn evolve(model: &Model, state: &mut State) -> Result<(), Failure> {
     if state.coefficients.is_none() && state.coupling.iter().any(|&r| r > 0.0) {
         state.coefficients = Some(Coefficients::new(model));
     }
-    state.sync_coefficients(model)?;
-    compute_forces(model, state, 0.0)
+    Ok(true)
 }
 
 /// The points of every element around the nodes `nodes`, sorted: the points whose octant

@@ -10,6 +10,8 @@
 //!
 //! Essential conditions, walls and the kinetic energy act on nodal values, where they are
 //! exact; the recording shows nodal positions. Each step solves Λᵀ f_u = f_d and Λ ḋ = u̇.
+//! Nodes with R = 0 have identity rows, so both solves reduce to the nodes with R > 0
+//! ([`NodalMap`]).
 //!
 //! # Solver
 //!
@@ -106,20 +108,53 @@ impl Csr {
     }
 }
 
-/// Λ and Λᵀ with the Jacobi preconditioner.
-#[derive(Clone, Debug)]
+/// Λ split by its identity rows. A node with R = 0 has the identity row (u_K = d_K), so with
+/// A the nodes whose rows are not the identity (the active ones) and F the rest,
+///
+/// Λ d = u:    d_F = u_F,   Λ_AA d_A = u_A − Λ_AF u_F;
+/// Λᵀ f = g:   Λ_AAᵀ f_A = g_A,   f_F = g_F − Λ_AFᵀ f_A
+///
+/// (no identity row has an entry in an active column). The iterative solves run over the
+/// active nodes only, so a coupled model pays for its converted region, not for the body.
+#[derive(Clone, Debug, Default)]
 pub struct NodalMap {
-    lambda: Csr,
-    lambda_t: Csr,
+    /// The active nodes, in increasing order.
+    active: Vec<u32>,
+    /// Λ_AA and its transpose, in local (active) indices.
+    inner: Csr,
+    inner_t: Csr,
+    /// Λ_AF: the active rows' entries in inactive columns (global column indices).
+    outer: Csr,
+    /// The Jacobi preconditioner of Λ_AA.
     inverse_diagonal: Vec<f64>,
 }
 
 impl NodalMap {
     /// The map of the rows Λ_I = [(J, φ_J(X_I))] (see [`crate::rk::nodal_values`]).
     pub fn new(rows: &[Vec<(usize, f64)>]) -> NodalMap {
-        let lambda = Csr::from_rows(rows);
-        let lambda_t = lambda.transpose(rows.len());
-        let inverse_diagonal = rows
+        let is_identity = |i: usize, row: &[(usize, f64)]| row == [(i, 1.0)];
+        let mut local = vec![u32::MAX; rows.len()];
+        let mut active = Vec::new();
+        for (i, row) in rows.iter().enumerate() {
+            if !is_identity(i, row) {
+                local[i] = active.len() as u32;
+                active.push(i as u32);
+            }
+        }
+        let mut inner = Vec::with_capacity(active.len());
+        let mut outer = Vec::with_capacity(active.len());
+        for &i in &active {
+            let (a, f): (Vec<_>, Vec<_>) = rows[i as usize]
+                .iter()
+                .partition(|&&(j, _)| local[j] != u32::MAX);
+            inner.push(
+                a.into_iter()
+                    .map(|(j, v)| (local[j] as usize, v))
+                    .collect::<Vec<_>>(),
+            );
+            outer.push(f);
+        }
+        let inverse_diagonal = inner
             .iter()
             .enumerate()
             .map(|(i, row)| {
@@ -131,36 +166,132 @@ impl NodalMap {
                 }
             })
             .collect();
+        let inner = Csr::from_rows(&inner);
         NodalMap {
-            lambda,
-            lambda_t,
+            inner_t: inner.transpose(active.len()),
+            inner,
+            outer: Csr::from_rows(&outer),
+            active,
             inverse_diagonal,
         }
     }
 
+    /// The number of nodes whose row is not the identity.
+    pub fn active(&self) -> usize {
+        self.active.len()
+    }
+
     /// Memory held (bytes).
     pub fn bytes(&self) -> usize {
-        self.lambda.bytes() + self.lambda_t.bytes() + self.inverse_diagonal.len() * 8
+        self.active.len() * 4
+            + self.inner.bytes()
+            + self.inner_t.bytes()
+            + self.outer.bytes()
+            + self.inverse_diagonal.len() * 8
+    }
+
+    /// The active entries of a nodal field.
+    fn gather(&self, a: &[Vec3]) -> Vec<Vec3> {
+        self.active.par_iter().map(|&i| a[i as usize]).collect()
     }
 
     /// u = Λ d.
     pub fn apply(&self, d: &[Vec3], u: &mut [Vec3]) {
-        self.lambda.multiply(d, u);
+        u.copy_from_slice(d);
+        let mut inner = vec![Vec3::zeros(); self.active.len()];
+        self.inner.multiply(&self.gather(d), &mut inner);
+        let mut outer = vec![Vec3::zeros(); self.active.len()];
+        self.outer.multiply(d, &mut outer);
+        for (k, &i) in self.active.iter().enumerate() {
+            u[i as usize] = inner[k] + outer[k];
+        }
     }
 
     /// f_d = Λᵀ f_u.
     pub fn apply_transposed(&self, f_u: &[Vec3], f_d: &mut [Vec3]) {
-        self.lambda_t.multiply(f_u, f_d);
+        f_d.copy_from_slice(f_u);
+        let mut inner = vec![Vec3::zeros(); self.active.len()];
+        self.inner_t.multiply(&self.gather(f_u), &mut inner);
+        for (k, &i) in self.active.iter().enumerate() {
+            f_d[i as usize] = inner[k];
+        }
+        self.scatter_outer(&self.gather(f_u), 1.0, f_d);
+    }
+
+    /// out_J += sign Σ_A Λ_AJ f_A over the inactive columns J (in row order: deterministic).
+    fn scatter_outer(&self, f_active: &[Vec3], sign: f64, out: &mut [Vec3]) {
+        for (k, f) in f_active.iter().enumerate() {
+            for e in self.outer.offsets[k]..self.outer.offsets[k + 1] {
+                out[self.outer.columns[e] as usize] += f * (sign * self.outer.values[e]);
+            }
+        }
     }
 
     /// Solves Λ d = u for d, starting from the d given; returns the iterations taken.
     pub fn solve(&self, u: &[Vec3], d: &mut [Vec3]) -> Result<usize, NotConverged> {
-        bicgstab(&self.lambda, &self.inverse_diagonal, u, d)
+        finite_input(u)?;
+        let mut b = vec![Vec3::zeros(); self.active.len()];
+        self.outer.multiply(u, &mut b);
+        b.par_iter_mut()
+            .zip(&self.active)
+            .for_each(|(b, &i)| *b = u[i as usize] - *b);
+        let mut x = self.gather(d);
+        d.copy_from_slice(u);
+        let iterations = bicgstab(&self.inner, &self.inverse_diagonal, &b, &mut x)
+            .map_err(|e| self.globally(e))?;
+        for (k, &i) in self.active.iter().enumerate() {
+            d[i as usize] = x[k];
+        }
+        Ok(iterations)
     }
 
     /// Solves Λᵀ f_u = f_d for f_u, starting from the f_u given; returns the iterations taken.
     pub fn solve_transposed(&self, f_d: &[Vec3], f_u: &mut [Vec3]) -> Result<usize, NotConverged> {
-        bicgstab(&self.lambda_t, &self.inverse_diagonal, f_d, f_u)
+        finite_input(f_d)?;
+        let b = self.gather(f_d);
+        let mut x = self.gather(f_u);
+        let iterations = bicgstab(&self.inner_t, &self.inverse_diagonal, &b, &mut x)
+            .map_err(|e| self.globally(e))?;
+        f_u.copy_from_slice(f_d);
+        for (k, &i) in self.active.iter().enumerate() {
+            f_u[i as usize] = x[k];
+        }
+        self.scatter_outer(&x, -1.0, f_u);
+        Ok(iterations)
+    }
+
+    /// A solve's error with its node numbered in the whole model.
+    fn globally(&self, error: NotConverged) -> NotConverged {
+        let node = |k: usize| self.active[k] as usize;
+        match error {
+            NotConverged::Stalled {
+                iterations,
+                residual,
+                node: k,
+            } => NotConverged::Stalled {
+                iterations,
+                residual,
+                node: node(k),
+            },
+            NotConverged::NonFinite {
+                iterations,
+                node: k,
+            } => NotConverged::NonFinite {
+                iterations,
+                node: node(k),
+            },
+        }
+    }
+}
+
+/// An error naming the first node of a right-hand side that is not finite.
+fn finite_input(b: &[Vec3]) -> Result<(), NotConverged> {
+    match first_non_finite(b) {
+        Some(node) => Err(NotConverged::NonFinite {
+            iterations: 0,
+            node,
+        }),
+        None => Ok(()),
     }
 }
 
@@ -403,14 +534,12 @@ fn non_finite(x: &[Vec3], iterations: usize) -> NotConverged {
 mod tests {
     use super::*;
 
-    /// Solves with Λ and Λᵀ of a distorted block's RK nodal values, from a cold start, meet
-    /// the residual tolerance and recover d (|d| ≤ 1) to 100 times it.
-    #[test]
-    fn solves_invert_the_map() {
+    /// A distorted 5×5×5-element block and a noise source in [−1, 1).
+    fn distorted_block() -> (crate::mesh::Mesh, impl FnMut() -> f64) {
         let h = 0.01;
         let mut mesh = crate::mesh::Mesh::block(Vec3::zeros(), Vec3::repeat(5.0 * h), [5, 5, 5]);
         let mut state = 0x9E37_79B9_7F4A_7C15u64;
-        let mut noise = || {
+        let mut noise = move || {
             state ^= state << 13;
             state ^= state >> 7;
             state ^= state << 17;
@@ -419,6 +548,74 @@ mod tests {
         for x in &mut mesh.nodes {
             *x += Vec3::new(noise(), noise(), noise()) * (0.15 * h);
         }
+        (mesh, noise)
+    }
+
+    /// ‖product − rhs‖∞ / ‖rhs‖∞.
+    fn residual(product: &[Vec3], rhs: &[Vec3]) -> f64 {
+        let scale = rhs.iter().map(|v| v.amax()).fold(0.0, f64::max);
+        let r = product
+            .iter()
+            .zip(rhs)
+            .map(|(p, b)| (p - b).amax())
+            .fold(0.0, f64::max);
+        r / scale
+    }
+
+    /// With a coupling field (R = 0 for x < 0.02, a ramp, R = 1 for x > 0.035) the solves run
+    /// over the nodes with R > 0 only and still invert Λ and Λᵀ of the whole block.
+    #[test]
+    fn solves_over_the_coupled_nodes_invert_the_whole_map() {
+        let (mesh, mut noise) = distorted_block();
+        let support = crate::rk::supports(&mesh, crate::rk::DEFAULT_SUPPORT).unwrap();
+        let coupling: Vec<f64> = mesh
+            .nodes
+            .iter()
+            .map(|x| ((x.x - 0.02) / 0.015).clamp(0.0, 1.0))
+            .collect();
+        let rows = crate::rk::nodal_values(&mesh.nodes, &support, Some(&coupling)).unwrap();
+        let map = NodalMap::new(&rows);
+        let n = mesh.nodes.len();
+        let coupled = coupling.iter().filter(|&&r| r > 0.0).count();
+        assert!(coupled > 0 && coupled < n);
+        assert_eq!(map.active(), coupled);
+        let d: Vec<Vec3> = (0..n)
+            .map(|_| Vec3::new(noise(), noise(), noise()))
+            .collect();
+        let mut u = vec![Vec3::zeros(); n];
+        map.apply(&d, &mut u);
+        let full = |x: &[Vec3], transposed: bool| -> Vec<Vec3> {
+            let mut out = vec![Vec3::zeros(); n];
+            for (i, row) in rows.iter().enumerate() {
+                for &(j, v) in row {
+                    if transposed {
+                        out[j] += x[i] * v;
+                    } else {
+                        out[i] += x[j] * v;
+                    }
+                }
+            }
+            out
+        };
+        assert!(residual(&u, &full(&d, false)) < 1e-15);
+        let mut solved = vec![Vec3::zeros(); n];
+        map.solve(&u, &mut solved).unwrap();
+        let r = residual(&full(&solved, false), &u);
+        assert!(r <= TOLERANCE, "Λ solve residual {r:e}");
+        let mut f_d = vec![Vec3::zeros(); n];
+        map.apply_transposed(&d, &mut f_d);
+        assert!(residual(&f_d, &full(&d, true)) < 1e-15);
+        let mut f_u = vec![Vec3::zeros(); n];
+        map.solve_transposed(&f_d, &mut f_u).unwrap();
+        let r = residual(&full(&f_u, true), &f_d);
+        assert!(r <= TOLERANCE, "Λᵀ solve residual {r:e}");
+    }
+
+    /// Solves with Λ and Λᵀ of a distorted block's RK nodal values, from a cold start, meet
+    /// the residual tolerance and recover d (|d| ≤ 1) to 100 times it.
+    #[test]
+    fn solves_invert_the_map() {
+        let (mesh, mut noise) = distorted_block();
         let support = crate::rk::supports(&mesh, crate::rk::DEFAULT_SUPPORT).unwrap();
         let rows = crate::rk::nodal_values(&mesh.nodes, &support, None).unwrap();
         let map = NodalMap::new(&rows);
@@ -430,13 +627,6 @@ mod tests {
         map.apply(&d, &mut u);
         // The promise: a residual below TOLERANCE of the right-hand side, component-wise in
         // the max norm; and, Λ being well conditioned, a solution as close.
-        let residual = |product: &[Vec3], rhs: &[Vec3]| {
-            let scale = rhs.iter().map(|v| v.amax()).fold(0.0, f64::max);
-            let r = (0..n)
-                .map(|i| (product[i] - rhs[i]).amax())
-                .fold(0.0, f64::max);
-            r / scale
-        };
         let mut solved = vec![Vec3::zeros(); n];
         let iterations = map.solve(&u, &mut solved).unwrap();
         assert!(iterations > 0);
