@@ -13,7 +13,7 @@
 //! |---|---|
 //! | `world` | `ViewCoordinates::RIGHT_HAND_Z_UP` and an `AnnotationContext` (material class id → name, colour), static |
 //! | `world/points` | `Points3D`: positions and colours per frame, radii and class ids static; a `Sim` archetype with one f32 component per field (`Sim:R`, `Sim:plastic_strain`, ...); one colour variant per extra colour field (`PlasticStrainColors:colors`, ...) |
-//! | `world/fe_surface` | `Mesh3D`: triangle indices static; vertex positions (all points) and vertex colours per frame |
+//! | `world/fe_surface` | `Mesh3D`: triangle indices at the first frame and again whenever elements die (temporal: static ones would hide the updates); vertex positions (all points) and vertex colours per frame |
 //! | `world/rigid/wall_{i}` | square outline (`LineStrips3D`) and a two-triangle `Mesh3D`, static |
 //! | `world/fragments` | `Points3D` per frame: one point per fragment at its centroid, radius from its mass, in its fragment colour; pieces of more than one point labelled with id, mass and points |
 //! | `events` | `TextLog`: conversion, failure and erosion events, each at its own simulated time |
@@ -401,6 +401,8 @@ struct Recorder {
     metadata: Vec<(String, String)>,
     point_count: Option<usize>,
     max_point_index: Option<u32>,
+    /// The surface's triangles, logged with the first frame.
+    first_triangles: Option<Vec<[u32; 3]>>,
     static_len_checks: Vec<(&'static str, usize)>,
     colorings: Vec<Coloring>,
     frames: usize,
@@ -481,6 +483,8 @@ impl Recorder {
             metadata: setup.metadata.clone(),
             point_count: None,
             max_point_index: setup.surface_triangles.iter().flatten().copied().max(),
+            first_triangles: (!setup.surface_triangles.is_empty())
+                .then(|| setup.surface_triangles.clone()),
             static_len_checks: vec![
                 ("point_radii", setup.point_radii.len()),
                 ("material_ids", setup.material_ids.len()),
@@ -600,13 +604,6 @@ impl Recorder {
             points = points.with_class_ids(setup.material_ids);
         }
         self.log_static(POINTS_PATH, &points)?;
-
-        if !setup.surface_triangles.is_empty() {
-            self.log_static(
-                FE_SURFACE_PATH,
-                &Mesh3D::update_fields().with_triangle_indices(setup.surface_triangles),
-            )?;
-        }
 
         for (i, wall) in setup.walls.iter().enumerate() {
             let Some(corners) = wall_corners(wall) else {
@@ -795,7 +792,8 @@ impl Recorder {
                 .map_err(self.log_err(FE_SURFACE_PATH))?;
         }
 
-        if let Some(triangles) = frame.surface_triangles {
+        let first = self.first_triangles.take();
+        if let Some(triangles) = frame.surface_triangles.or(first) {
             if let Some(&bad) = triangles
                 .iter()
                 .flatten()

@@ -22,6 +22,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
     ),
     ("elastic-bar", include_str!("../scenarios/elastic-bar.toml")),
     ("taylor-bar", include_str!("../scenarios/taylor-bar.toml")),
+    (
+        "taylor-bar-600",
+        include_str!("../scenarios/taylor-bar-600.toml"),
+    ),
 ];
 
 /// A scenario file.

@@ -159,7 +159,7 @@ fn unknown_scenario_and_missing_file() {
     assert!(
         err.contains(
             "'no-such-scenario' is neither a built-in scenario \
-             (bar-pull-apart, elastic-bar, taylor-bar) nor a file"
+             (bar-pull-apart, elastic-bar, taylor-bar, taylor-bar-600) nor a file"
         ),
         "{err}"
     );
@@ -175,7 +175,12 @@ fn list_and_check_built_ins() {
             && out.lines().any(|l| l.starts_with("bar-pull-apart")),
         "{out}"
     );
-    for name in ["bar-pull-apart", "elastic-bar", "taylor-bar"] {
+    for name in [
+        "bar-pull-apart",
+        "elastic-bar",
+        "taylor-bar",
+        "taylor-bar-600",
+    ] {
         let (code, out, err) = kcview(&["check", name]);
         assert_eq!(code, 0, "{err}");
         assert!(out.contains("valid"), "{out}");
