@@ -64,7 +64,8 @@ fn fe_breaks_down_with_a_diagnostic_and_a_readable_recording() {
 
 /// The goal of the scene: the coupled run converts the distorted region and completes with an
 /// energy balance error below 3 %. Not met yet: it lasts to 19.6 µs (FE 17.1 µs), where the
-/// deformation gradient of an RK point inverts.
+/// RK points on the axis at the wall go unstable (see the scenario file's notes). Run with
+/// `cargo test --release --test stability -- --ignored`.
 #[test]
 #[ignore = "open goal: the coupled run still breaks down at 19.6 µs"]
 fn coupled_converts_the_distorted_region_and_completes() {
