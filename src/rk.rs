@@ -640,7 +640,7 @@ pub fn smoothed_stencils(
     coupling: Option<&[f64]>,
 ) -> Result<(StencilRows, StencilRows), IllConditioned> {
     let all: Vec<usize> = (0..mesh.nodes.len()).collect();
-    let per_point = smoothed_rows(mesh, integration, support, coupling, None, &all)?;
+    let per_point = smoothed_rows(mesh, integration, support, coupling, None, &all, None)?;
     let mut point_rows = Vec::with_capacity(mesh.nodes.len());
     let mut subcell_rows = Vec::with_capacity(integration.subcell_volume.len());
     for (point, cells) in per_point {
@@ -657,7 +657,9 @@ pub type PointRows = (Vec<(usize, Vec3)>, StencilRows);
 /// its sub-cell rows. With `links` ([`crate::fracture`]), dead elements leave empty sub-cell
 /// rows and RK functions keep only the neighbours linked to the point; `integration` then
 /// holds the volumes of the living octants. Without RK supports (`support` empty) every R
-/// must be 0.
+/// must be 0. With `unchanged`, the octants (point, element) it names keep their rows in
+/// `integration.subcells` (a conversion changes only the octants of the elements whose
+/// nodes' R changed).
 pub fn smoothed_rows(
     mesh: &crate::mesh::Mesh,
     integration: &crate::integration::NodalIntegration,
@@ -665,6 +667,7 @@ pub fn smoothed_rows(
     coupling: Option<&[f64]>,
     links: Option<&crate::fracture::Links>,
     points: &[usize],
+    unchanged: Option<&(dyn Fn(usize, usize) -> bool + Sync)>,
 ) -> Result<Vec<PointRows>, IllConditioned> {
     use rayon::prelude::*;
     let neighbours = (!support.is_empty()).then(|| Neighbours::new(&mesh.nodes, support));
@@ -683,6 +686,18 @@ pub fn smoothed_rows(
                 let k = integration.subcell_offsets[i] + slot;
                 if links.is_some_and(|l| !l.alive[e]) {
                     cells.push(Vec::new());
+                    continue;
+                }
+                let vk = integration.subcell_volume[k];
+                if unchanged.is_some_and(|u| u(i, e)) {
+                    let current = &integration.subcells;
+                    let row: Vec<(usize, Vec3)> = (current.offsets[k]..current.offsets[k + 1])
+                        .map(|n| (current.nodes[n] as usize, current.weights[n]))
+                        .collect();
+                    for &(j, g) in &row {
+                        *point.entry(j).or_insert_with(Vec3::zeros) += g * vk;
+                    }
+                    cells.push(row);
                     continue;
                 }
                 let hex = &mesh.hexes[e];
@@ -712,7 +727,6 @@ pub fn smoothed_rows(
                         },
                     )?;
                 }
-                let vk = integration.subcell_volume[k];
                 for (&j, g) in &cell {
                     *point.entry(j).or_insert_with(Vec3::zeros) += *g;
                 }

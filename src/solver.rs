@@ -202,7 +202,8 @@ impl LiveStencils {
     }
 
     /// Rebuilds the stencils of the points `points` for the coupling field `coupling` and the
-    /// links `links`, and the rows of Λ of the nodes `nodes`.
+    /// links `links`, and the rows of Λ of the nodes `nodes`; with `unchanged`, the octants
+    /// (point, element) it names keep their rows.
     fn update(
         &mut self,
         model: &Model,
@@ -210,6 +211,7 @@ impl LiveStencils {
         links: Option<&crate::fracture::Links>,
         points: &[usize],
         nodes: &[usize],
+        unchanged: Option<&(dyn Fn(usize, usize) -> bool + Sync)>,
     ) -> Result<(), crate::rk::IllConditioned> {
         let mesh = &model.mesh;
         let ni = &mut self.integration;
@@ -230,7 +232,8 @@ impl LiveStencils {
             }
         }
         let support = model.rk.as_ref().map_or(&[][..], |rk| &rk.support[..]);
-        let rows = crate::rk::smoothed_rows(mesh, ni, support, Some(coupling), links, points)?;
+        let rows =
+            crate::rk::smoothed_rows(mesh, ni, support, Some(coupling), links, points, unchanged)?;
         let n = mesh.nodes.len();
         ni.points = ni.points.with_rows_replaced(
             points
@@ -759,7 +762,7 @@ impl State {
             let points = element_neighbourhood(&model.mesh, &changed);
             let mut stencils = LiveStencils::new(model);
             stencils
-                .update(model, &state.coupling, None, &points, &changed)
+                .update(model, &state.coupling, None, &points, &changed, None)
                 .map_err(|error| Failure::RkSupport { time: 0.0, error })?;
             state.stencils = Some(stencils);
             state.coefficients = Some(Coefficients::new(model));
@@ -1004,6 +1007,20 @@ fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> {
     points.extend(&broken);
     points.sort_unstable();
     points.dedup();
+    // The octants whose rows stay: those of elements none of whose nodes changed R, at points
+    // whose links did not change.
+    let mut changed_element = vec![false; model.mesh.hexes.len()];
+    let adjacent = model.mesh.node_elements();
+    for &k in &converted {
+        for &(e, _) in &adjacent[k] {
+            changed_element[e] = true;
+        }
+    }
+    let mut relinked = vec![false; model.points()];
+    for &i in &broken {
+        relinked[i] = true;
+    }
+    let unchanged = |i: usize, e: usize| !changed_element[e] && !relinked[i];
     let mut nodes: Vec<usize> = broken
         .iter()
         .copied()
@@ -1022,6 +1039,7 @@ fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> {
             state.links.as_ref(),
             &points,
             &nodes,
+            Some(&unchanged),
         )
         .map_err(|error| Failure::RkSupport { time, error })?;
     if state.coefficients.is_none() && state.coupling.iter().any(|&r| r > 0.0) {
