@@ -405,20 +405,16 @@ impl<'a> Neighbours<'a> {
 
     /// Fills `out` with the nodes J whose support covers `x`, in increasing order.
     pub fn covering(&self, x: Vec3, out: &mut Vec<usize>) {
-        let (positions, support) = (self.positions, self.support);
-        self.grid.within(
-            positions,
-            x,
-            self.reach,
-            |j| {
-                // The support's bounding box first: most candidates of the grid cells lie
-                // outside it, and the test is three comparisons.
-                let y = x - positions[j];
-                let reach = &support[j].reach;
-                (0..3).all(|a| y[a].abs() < reach[a]) && support[j].z(y) < 1.0
-            },
-            out,
-        );
+        self.grid
+            .within(self.positions, x, self.reach, |j| self.covers(j, x), out);
+    }
+
+    /// Whether node J's support covers `x`: its bounding box first (three comparisons, and
+    /// most candidates lie outside it), then the ellipsoid.
+    fn covers(&self, j: usize, x: Vec3) -> bool {
+        let y = x - self.positions[j];
+        let reach = &self.support[j].reach;
+        (0..3).all(|a| y[a].abs() < reach[a]) && self.support[j].z(y) < 1.0
     }
 
     /// Fills `out` with the nodes J that `keep` accepts whose support may cover a point of
@@ -451,11 +447,7 @@ impl<'a> Neighbours<'a> {
         phi: &mut Vec<f64>,
     ) -> Result<(), IllConditioned> {
         near.clear();
-        near.extend(candidates.iter().copied().filter(|&j| {
-            let y = x - self.positions[j];
-            let reach = &self.support[j].reach;
-            (0..3).all(|a| y[a].abs() < reach[a]) && self.support[j].z(y) < 1.0
-        }));
+        near.extend(candidates.iter().copied().filter(|&j| self.covers(j, x)));
         let candidate = |k: usize| (self.positions[near[k]], &self.support[near[k]]);
         evaluate(x, scale, near.len(), candidate, phi, None)
     }
@@ -640,7 +632,17 @@ pub fn smoothed_stencils(
     coupling: Option<&[f64]>,
 ) -> Result<(StencilRows, StencilRows), IllConditioned> {
     let all: Vec<usize> = (0..mesh.nodes.len()).collect();
-    let per_point = smoothed_rows(mesh, integration, support, coupling, None, &all, None)?;
+    let adjacent = mesh.node_elements();
+    let per_point = smoothed_rows(
+        mesh,
+        &adjacent,
+        integration,
+        support,
+        coupling,
+        None,
+        &all,
+        None,
+    )?;
     let mut point_rows = Vec::with_capacity(mesh.nodes.len());
     let mut subcell_rows = Vec::with_capacity(integration.subcell_volume.len());
     for (point, cells) in per_point {
@@ -657,11 +659,13 @@ pub type PointRows = (Vec<(usize, Vec3)>, StencilRows);
 /// its sub-cell rows. With `links` ([`crate::fracture`]), dead elements leave empty sub-cell
 /// rows and RK functions keep only the neighbours linked to the point; `integration` then
 /// holds the volumes of the living octants. Without RK supports (`support` empty) every R
-/// must be 0. With `unchanged`, the octants (point, element) it names keep their rows in
+/// must be 0. `adjacent` is the mesh's [`crate::mesh::Mesh::node_elements`]. With `unchanged`, the octants (point, element) it names keep their rows in
 /// `integration.subcells` (a conversion changes only the octants of the elements whose
 /// nodes' R changed).
+#[allow(clippy::too_many_arguments)]
 pub fn smoothed_rows(
     mesh: &crate::mesh::Mesh,
+    adjacent: &[Vec<(usize, usize)>],
     integration: &crate::integration::NodalIntegration,
     support: &[Support],
     coupling: Option<&[f64]>,
@@ -671,7 +675,6 @@ pub fn smoothed_rows(
 ) -> Result<Vec<PointRows>, IllConditioned> {
     use rayon::prelude::*;
     let neighbours = (!support.is_empty()).then(|| Neighbours::new(&mesh.nodes, support));
-    let adjacent = mesh.node_elements();
     points
         .par_iter()
         .map(|&i| {

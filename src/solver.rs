@@ -202,8 +202,9 @@ impl LiveStencils {
     }
 
     /// Rebuilds the stencils of the points `points` for the coupling field `coupling` and the
-    /// links `links`, and the rows of Λ of the nodes `nodes`; with `unchanged`, the octants
-    /// (point, element) it names keep their rows.
+    /// links `links`, and the rows of Λ of the nodes `nodes` (`adjacent`: the mesh's
+    /// [`Mesh::node_elements`]); with `unchanged`, the octants (point, element) it names keep
+    /// their rows.
     fn update(
         &mut self,
         model: &Model,
@@ -211,12 +212,12 @@ impl LiveStencils {
         links: Option<&crate::fracture::Links>,
         points: &[usize],
         nodes: &[usize],
+        adjacent: &[Vec<(usize, usize)>],
         unchanged: Option<&(dyn Fn(usize, usize) -> bool + Sync)>,
     ) -> Result<(), crate::rk::IllConditioned> {
         let mesh = &model.mesh;
         let ni = &mut self.integration;
         if let Some(links) = links {
-            let adjacent = mesh.node_elements();
             for &i in points {
                 let mut volume = 0.0;
                 for (slot, &(e, _)) in adjacent[i].iter().enumerate() {
@@ -232,8 +233,16 @@ impl LiveStencils {
             }
         }
         let support = model.rk.as_ref().map_or(&[][..], |rk| &rk.support[..]);
-        let rows =
-            crate::rk::smoothed_rows(mesh, ni, support, Some(coupling), links, points, unchanged)?;
+        let rows = crate::rk::smoothed_rows(
+            mesh,
+            adjacent,
+            ni,
+            support,
+            Some(coupling),
+            links,
+            points,
+            unchanged,
+        )?;
         let n = mesh.nodes.len();
         ni.points = ni.points.with_rows_replaced(
             points
@@ -759,10 +768,19 @@ impl State {
         };
         if state.coupling.iter().any(|&r| r > 0.0) {
             let changed: Vec<usize> = (0..n).filter(|&i| state.coupling[i] > 0.0).collect();
-            let points = element_neighbourhood(&model.mesh, &changed);
+            let adjacent = model.mesh.node_elements();
+            let points = element_neighbourhood(&model.mesh, &adjacent, &changed);
             let mut stencils = LiveStencils::new(model);
             stencils
-                .update(model, &state.coupling, None, &points, &changed, None)
+                .update(
+                    model,
+                    &state.coupling,
+                    None,
+                    &points,
+                    &changed,
+                    &adjacent,
+                    None,
+                )
                 .map_err(|error| Failure::RkSupport { time: 0.0, error })?;
             state.stencils = Some(stencils);
             state.coefficients = Some(Coefficients::new(model));
@@ -1003,14 +1021,14 @@ fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> {
     if converted.is_empty() && broken.is_empty() {
         return Ok(false);
     }
-    let mut points = element_neighbourhood(&model.mesh, &converted);
+    let adjacent = model.mesh.node_elements();
+    let mut points = element_neighbourhood(&model.mesh, &adjacent, &converted);
     points.extend(&broken);
     points.sort_unstable();
     points.dedup();
     // The octants whose rows stay: those of elements none of whose nodes changed R, at points
     // whose links did not change.
     let mut changed_element = vec![false; model.mesh.hexes.len()];
-    let adjacent = model.mesh.node_elements();
     for &k in &converted {
         for &(e, _) in &adjacent[k] {
             changed_element[e] = true;
@@ -1039,6 +1057,7 @@ fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> {
             state.links.as_ref(),
             &points,
             &nodes,
+            &adjacent,
             Some(&unchanged),
         )
         .map_err(|error| Failure::RkSupport { time, error })?;
@@ -1049,12 +1068,15 @@ fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> {
 }
 
 /// The points of every element around the nodes `nodes`, sorted: the points whose octant
-/// faces see the nodes' coupling values.
-fn element_neighbourhood(mesh: &Mesh, nodes: &[usize]) -> Vec<usize> {
+/// faces see the nodes' coupling values (`adjacent`: the mesh's [`Mesh::node_elements`]).
+fn element_neighbourhood(
+    mesh: &Mesh,
+    adjacent: &[Vec<(usize, usize)>],
+    nodes: &[usize],
+) -> Vec<usize> {
     if nodes.is_empty() {
         return Vec::new();
     }
-    let adjacent = mesh.node_elements();
     let mut touched = vec![false; mesh.nodes.len()];
     for &k in nodes {
         for &(e, _) in &adjacent[k] {

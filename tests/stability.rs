@@ -9,6 +9,18 @@ use kcview::run::{self, Outcome, RunOptions};
 use kcview::scenario;
 use kcview::solver::Failure;
 
+/// Runs `taylor-bar-600` with one override on 2 threads, recording to `output`.
+fn run(set: &str, output: &std::path::Path) -> run::RunSummary {
+    let loaded = scenario::load("taylor-bar-600", &[set.to_string()]).unwrap();
+    let options = RunOptions {
+        threads: 2,
+        output: output.to_path_buf(),
+        live: false,
+        progress: false,
+    };
+    run::run_scenario(&loaded, &options, Arc::new(AtomicBool::new(false))).unwrap()
+}
+
 /// The FE run stops with exit code 3 and a message naming the point, the time and the cause;
 /// the recording holds every frame up to the failure (the last within one output interval of
 /// it) and its energy series.
@@ -33,14 +45,7 @@ fn fe_breaks_down_with_a_diagnostic_and_a_readable_recording() {
         message.contains("inverted") && message.contains(" at t = "),
         "{message}"
     );
-    let loaded = scenario::load("taylor-bar-600", &["method=\"fe\"".to_string()]).unwrap();
-    let options = RunOptions {
-        threads: 2,
-        output: dir.path().join("again.rrd"),
-        live: false,
-        progress: false,
-    };
-    let summary = run::run_scenario(&loaded, &options, Arc::new(AtomicBool::new(false))).unwrap();
+    let summary = run("method=\"fe\"", &dir.path().join("again.rrd"));
     let (point, time) = match summary.outcome {
         Outcome::Failed(Failure::InvertedPoint { node, time, .. }) => (node, time),
         Outcome::Failed(Failure::InvertedElement { element, time, .. }) => (element, time),
@@ -69,15 +74,8 @@ fn fe_breaks_down_with_a_diagnostic_and_a_readable_recording() {
 #[test]
 #[ignore = "open goal: the coupled run still breaks down at 19.6 µs"]
 fn coupled_converts_the_distorted_region_and_completes() {
-    let loaded = scenario::load("taylor-bar-600", &[]).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let options = RunOptions {
-        threads: 2,
-        output: dir.path().join("coupled.rrd"),
-        live: false,
-        progress: false,
-    };
-    let summary = run::run_scenario(&loaded, &options, Arc::new(AtomicBool::new(false))).unwrap();
+    let summary = run("method=\"coupled\"", &dir.path().join("coupled.rrd"));
     assert!(
         matches!(summary.outcome, Outcome::Completed),
         "{:?}",
