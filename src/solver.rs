@@ -205,6 +205,7 @@ impl LiveStencils {
     /// links `links`, and the rows of Λ of the nodes `nodes` (`adjacent`: the mesh's
     /// [`Mesh::node_elements`]); with `unchanged`, the octants (point, element) it names keep
     /// their rows.
+    #[allow(clippy::too_many_arguments)]
     fn update(
         &mut self,
         model: &Model,
