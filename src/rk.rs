@@ -659,7 +659,8 @@ pub type PointRows = (Vec<(usize, Vec3)>, StencilRows);
 /// its sub-cell rows. With `links` ([`crate::fracture`]), dead elements leave empty sub-cell
 /// rows and RK functions keep only the neighbours linked to the point; `integration` then
 /// holds the volumes of the living octants. Without RK supports (`support` empty) every R
-/// must be 0. `adjacent` is the mesh's [`crate::mesh::Mesh::node_elements`]. With `unchanged`, the octants (point, element) it names keep their rows in
+/// must be 0. `adjacent` is the mesh's [`crate::mesh::Mesh::node_elements`]. With
+/// `unchanged`, the octants (point, element) it names keep their rows in
 /// `integration.subcells` (a conversion changes only the octants of the elements whose
 /// nodes' R changed).
 #[allow(clippy::too_many_arguments)]

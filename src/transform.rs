@@ -116,7 +116,7 @@ impl Csr {
 ///
 /// (no identity row has an entry in an active column). The iterative solves run over the
 /// active nodes only, so a coupled model pays for its converted region, not for the body.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct NodalMap {
     /// The active nodes, in increasing order.
     active: Vec<u32>,
@@ -210,12 +210,13 @@ impl NodalMap {
     /// f_d = Λᵀ f_u.
     pub fn apply_transposed(&self, f_u: &[Vec3], f_d: &mut [Vec3]) {
         f_d.copy_from_slice(f_u);
+        let active = self.gather(f_u);
         let mut inner = vec![Vec3::zeros(); self.active.len()];
-        self.inner_t.multiply(&self.gather(f_u), &mut inner);
+        self.inner_t.multiply(&active, &mut inner);
         for (k, &i) in self.active.iter().enumerate() {
             f_d[i as usize] = inner[k];
         }
-        self.scatter_outer(&self.gather(f_u), 1.0, f_d);
+        self.scatter_outer(&active, 1.0, f_d);
     }
 
     /// out_J += sign Σ_A Λ_AJ f_A over the inactive columns J (in row order: deterministic).
