@@ -48,7 +48,12 @@
 //! # Bulk viscosity
 //!
 //! q = ρ L (C_Q L (tr D)² − C_L c tr D) for tr D < 0, else 0 (von Neumann–Richtmyer quadratic
-//! plus Landshoff linear term), L = L₀ J^⅓ the point's current length.
+//! plus Landshoff linear term), L = L₀ σ_min(F) the point's current length in its most
+//! compressed direction, the length the time step uses for RK points. L₀ J^⅓ would keep L
+//! near L₀ in an isochoric crush: at the Taylor rod's axis by the wall (600 m/s, axial stretch
+//! 0.005, J ≈ 1) it was 200 times the point's thickness, so q acted as a viscosity with a
+//! stable step far below the one taken, and the first step with tr D < 0 there grew into an
+//! inversion within six steps (taylor-bar-600, measured 2026-12-15).
 //!
 //! # Energy balance
 //!
@@ -1453,7 +1458,7 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
                     if trace_d < 0.0 {
                         let rho = material.density() / det;
                         let c = (material.dilatational_modulus() / rho).sqrt();
-                        let length = model.point_length[i] * det.cbrt();
+                        let length = model.point_length[i] * smallest_stretch(&f);
                         q = rho * length * (c_q * length * trace_d * trace_d - c_l * c * trace_d);
                     }
                     // The force at tⁿ carried the previous q, the force at tⁿ⁺¹ carries this one.
@@ -1596,6 +1601,26 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
     Ok(())
 }
 
+/// The smallest principal stretch σ_min(F) = √λ_min(C), C = FᵀF, in closed form (the
+/// trigonometric solution of the characteristic cubic, Smith 1961): λ_min = q + 2 p cos(φ +
+/// 2π/3) with q = tr C / 3, p² = |C − q 1|² / 6, cos 3φ = det((C − q 1)/p) / 2. Every
+/// compressed point needs it every step: it takes 60 ns against 370 ns for nalgebra's
+/// iterative `symmetric_eigenvalues` (measured, one core); its absolute error is of order
+/// ε λ_max.
+fn smallest_stretch(f: &Mat3) -> f64 {
+    let c = f.transpose() * f;
+    let q = c.trace() / 3.0;
+    let shifted = c - Mat3::identity() * q;
+    let p = (shifted.norm_squared() / 6.0).sqrt();
+    if p <= f64::EPSILON * q {
+        return q.max(0.0).sqrt();
+    }
+    let cos_3phi = (0.5 * (shifted / p).determinant()).clamp(-1.0, 1.0);
+    let phi = cos_3phi.acos() / 3.0;
+    let lambda_min = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    lambda_min.max(0.0).sqrt()
+}
+
 /// x > 0, false for NaN: the test a volume or a det F must pass.
 fn is_positive(x: f64) -> bool {
     x > 0.0
@@ -1677,11 +1702,7 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, Limiter), 
                     return (f64::INFINITY, i);
                 }
                 let f = work.def_grad;
-                let stretch = (f.transpose() * f)
-                    .symmetric_eigenvalues()
-                    .min()
-                    .max(0.0)
-                    .sqrt();
+                let stretch = smallest_stretch(&f);
                 let m = model.material_of(i);
                 let c = (m.dilatational_modulus() / m.density() * f.determinant().max(0.0)).sqrt();
                 let length = model.point_length[i] * stretch;
@@ -1712,6 +1733,36 @@ impl std::fmt::Display for Limiter {
         match self {
             Limiter::Element(e) => write!(f, "element {e}"),
             Limiter::Point(i) => write!(f, "point {i}"),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The closed form's λ_min agrees with an iterative eigen-solve to 1e-12 λ_max,
+    /// for isotropic, crushed (stretches 15.6, 12.7, 0.005 as at the Taylor rod's wall) and
+    /// rotated, sheared gradients.
+    #[test]
+    fn smallest_stretch_matches_the_eigen_solve() {
+        let rotation = nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.0).into_inner();
+        let cases = [
+            Mat3::identity(),
+            Mat3::identity() * 0.7,
+            Mat3::from_diagonal(&Vec3::new(15.6, 12.7, 0.005)),
+            rotation * Mat3::from_diagonal(&Vec3::new(15.6, 12.7, 0.005)),
+            rotation * Mat3::new(1.0, 0.8, 0.0, 0.0, 1.0, 0.3, 0.1, 0.0, 0.9),
+            Mat3::new(2.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 1e-3),
+        ];
+        for f in cases {
+            let reference = (f.transpose() * f).symmetric_eigenvalues();
+            let expected = reference.min();
+            let got = smallest_stretch(&f).powi(2);
+            assert!(
+                (got - expected).abs() <= 1e-12 * reference.max(),
+                "{f}: λ_min {got} against {expected}"
+            );
         }
     }
 }
