@@ -1,5 +1,6 @@
-//! Boundary and initial conditions, load curves, pressure loads and rigid planar walls, in the
-//! form the solver applies them (node lists already resolved from the scenario's selections).
+//! Boundary and initial conditions, load curves, pressure loads, rigid planar walls and rigid
+//! projectiles, in the form the solver applies them (node lists already resolved from the
+//! scenario's selections).
 
 use crate::mesh::Face;
 use crate::Vec3;
@@ -77,6 +78,142 @@ pub struct RigidWall {
     pub normal: Vec3,
 }
 
+/// The nose of a rigid projectile.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Nose {
+    /// A flat face normal to the axis.
+    Flat,
+    /// A tangent ogive of caliber-radius-head `crh`: its arcs have the radius s = 2 crh a (a the
+    /// shank radius), meet the shank tangentially and the axis at the tip, over the nose length
+    /// a √(4 crh − 1).
+    Ogive {
+        /// Ogive radius over the shank diameter (≥ 0.5; 0.5 is a hemisphere).
+        crh: f64,
+    },
+}
+
+/// A rigid, frictionless projectile of revolution that moves along its axis: a nose and a
+/// cylindrical shank. Nodes are kept out of it by kinematic contact (as for the walls), and
+/// their impulses slow it down.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigidProjectile {
+    /// Its nose.
+    pub nose: Nose,
+    /// Shank radius a (m).
+    pub radius: f64,
+    /// Length from the tip to the rear face (m), at least the nose length.
+    pub length: f64,
+    /// The mass of the modelled part (m; a quarter model carries a quarter of it) (kg).
+    pub mass: f64,
+    /// Unit axis, pointing from the rear to the tip: the direction it moves in.
+    pub axis: Vec3,
+    /// Position of the tip at t = 0 (m).
+    pub tip: Vec3,
+    /// Initial speed along `axis` (m/s).
+    pub speed: f64,
+}
+
+impl RigidProjectile {
+    /// Length of the nose (m): 0 for a flat one.
+    pub fn nose_length(&self) -> f64 {
+        match self.nose {
+            Nose::Flat => 0.0,
+            Nose::Ogive { crh } => self.radius * (4.0 * crh - 1.0).max(0.0).sqrt(),
+        }
+    }
+
+    /// Radius of the body at the distance `behind` the tip (m), 0 outside it.
+    pub fn profile(&self, behind: f64) -> f64 {
+        if !(0.0..=self.length).contains(&behind) {
+            return 0.0;
+        }
+        let nose = self.nose_length();
+        match self.nose {
+            Nose::Ogive { crh } if behind < nose => {
+                let s = 2.0 * crh * self.radius;
+                (s * s - (nose - behind).powi(2)).max(0.0).sqrt() - (s - self.radius)
+            }
+            _ => self.radius,
+        }
+    }
+
+    /// Its outline with the tip at `tip`: eight meridians (tip to rear, 12 samples along the
+    /// nose) and the rims of the shank's ends, as line strips.
+    pub fn outline(&self, tip: Vec3) -> Vec<Vec<Vec3>> {
+        let e1 = self
+            .axis
+            .cross(&Vec3::x())
+            .try_normalize(1e-6)
+            .unwrap_or_else(|| self.axis.cross(&Vec3::y()).normalize());
+        let e2 = self.axis.cross(&e1);
+        let at = |behind: f64, r: f64, angle: f64| {
+            tip - self.axis * behind + (e1 * angle.cos() + e2 * angle.sin()) * r
+        };
+        let nose = self.nose_length();
+        let mut stations: Vec<f64> = (0..=12).map(|k| nose * k as f64 / 12.0).collect();
+        stations.push(self.length);
+        let mut strips: Vec<Vec<Vec3>> = (0..8)
+            .map(|m| {
+                let angle = std::f64::consts::FRAC_PI_4 * m as f64;
+                let mut strip = vec![at(0.0, 0.0, angle)];
+                strip.extend(stations.iter().map(|&b| at(b, self.profile(b), angle)));
+                strip.push(at(self.length, 0.0, angle));
+                strip
+            })
+            .collect();
+        for behind in [nose, self.length] {
+            strips.push(
+                (0..=32)
+                    .map(|k| at(behind, self.radius, std::f64::consts::TAU * k as f64 / 32.0))
+                    .collect(),
+            );
+        }
+        strips
+    }
+
+    /// How deep the point `y` lies inside the projectile whose tip is at `tip`, and the unit
+    /// outward normal of the nearest surface: None outside. On the axis the normal has no
+    /// radial part.
+    pub fn penetration(&self, tip: Vec3, y: Vec3) -> Option<(f64, Vec3)> {
+        let d = y - tip;
+        let behind = -d.dot(&self.axis);
+        let radial = d + self.axis * behind;
+        let r = radial.norm();
+        if behind <= 0.0 || behind >= self.length || r >= self.profile(behind) {
+            return None;
+        }
+        let e_r = if r > 1e-12 * self.radius {
+            radial / r
+        } else {
+            Vec3::zeros()
+        };
+        let nose = self.nose_length();
+        let rear = (self.length - behind, -self.axis);
+        let surface = match self.nose {
+            Nose::Flat => {
+                let front = (behind, self.axis);
+                if front.0 < self.radius - r {
+                    front
+                } else {
+                    (self.radius - r, e_r)
+                }
+            }
+            Nose::Ogive { crh } if behind < nose => {
+                let s = 2.0 * crh * self.radius;
+                // The arc's centre in the meridian plane (behind, r) = (nose, −(s − a)).
+                let (dt, dr) = (behind - nose, r + s - self.radius);
+                let distance = dt.hypot(dr);
+                let normal = (-self.axis * dt + e_r * dr) / distance;
+                (s - distance, normal.try_normalize(0.0).unwrap_or(self.axis))
+            }
+            Nose::Ogive { .. } => (self.radius - r, e_r),
+        };
+        let (depth, normal) = if rear.0 < surface.0 { rear } else { surface };
+        let normal = normal.try_normalize(0.0).unwrap_or(self.axis);
+        Some((depth, normal))
+    }
+}
+
 /// Every condition of a model.
 #[derive(Clone, Debug, Default)]
 pub struct Conditions {
@@ -86,6 +223,8 @@ pub struct Conditions {
     pub pressures: Vec<Pressure>,
     /// Rigid planar walls.
     pub walls: Vec<RigidWall>,
+    /// Rigid projectiles.
+    pub projectiles: Vec<RigidProjectile>,
 }
 
 impl Pressure {
@@ -111,6 +250,73 @@ impl Pressure {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn ogive() -> RigidProjectile {
+        RigidProjectile {
+            nose: Nose::Ogive { crh: 3.0 },
+            radius: 0.0127,
+            length: 0.1,
+            mass: 0.5,
+            axis: Vec3::new(0.0, 0.0, -1.0),
+            tip: Vec3::zeros(),
+            speed: 500.0,
+        }
+    }
+
+    /// The ogive meets the axis at the tip and the shank tangentially at the nose length
+    /// a √(4 crh − 1), and a point pushed out along the reported normal by the reported
+    /// depth lands on the surface, to 1e-12 of the radius.
+    #[test]
+    fn projectile_surface_and_push_out() {
+        let p = ogive();
+        let a = p.radius;
+        let nose = p.nose_length();
+        assert!((nose - a * 11f64.sqrt()).abs() < 1e-15);
+        assert!(p.profile(0.0).abs() < 1e-12 * a);
+        assert!((p.profile(nose) - a).abs() < 1e-12 * a);
+        let h = 1e-6 * nose;
+        assert!(
+            (p.profile(nose - h) - a).abs() < 1e-9 * a,
+            "tangent at the shank"
+        );
+        for (behind, fraction, angle) in [
+            (0.3, 0.5, 0.0),
+            (0.9, 0.95, 1.0),
+            (2.0, 0.9, 2.5),
+            (7.0, 0.1, -0.7),
+        ] {
+            let t = behind * a;
+            let r = fraction * p.profile(t);
+            let y = Vec3::new(r * f64::cos(angle), r * f64::sin(angle), t);
+            let (depth, normal) = p.penetration(p.tip, y).expect("inside");
+            assert!(depth > 0.0 && (normal.norm() - 1.0).abs() < 1e-14);
+            let out = y + normal * depth;
+            let t_out = out.z;
+            let r_out = out.x.hypot(out.y);
+            let on_side = (r_out - p.profile(t_out)).abs() < 1e-12 * a;
+            let on_rear = (t_out - p.length).abs() < 1e-12 * a;
+            assert!(on_side || on_rear, "{y:?} pushed to {out:?}");
+            assert!(p
+                .penetration(p.tip, y + normal * (depth + 1e-9 * a))
+                .is_none());
+        }
+        assert!(p.penetration(p.tip, Vec3::new(0.0, 0.0, -1e-6)).is_none());
+        assert!(p
+            .penetration(p.tip, Vec3::new(1.01 * a, 0.0, 0.05))
+            .is_none());
+        let flat = RigidProjectile {
+            nose: Nose::Flat,
+            ..ogive()
+        };
+        let (depth, normal) = flat
+            .penetration(flat.tip, Vec3::new(0.5 * a, 0.0, 0.1 * a))
+            .unwrap();
+        assert!((depth - 0.1 * a).abs() < 1e-15 && normal == flat.axis);
+        let (depth, normal) = flat
+            .penetration(flat.tip, Vec3::new(0.9 * a, 0.0, 0.5 * a))
+            .unwrap();
+        assert!((depth - 0.1 * a).abs() < 1e-15 && (normal - Vec3::x()).norm() < 1e-15);
+    }
 
     #[test]
     fn load_curve_interpolates_and_clamps() {

@@ -182,6 +182,9 @@ pub struct Frame {
     pub events: Vec<(f64, String)>,
     /// The FE surface, when it changed since the setup or the last frame that carried one.
     pub surface_triangles: Option<Vec<[u32; 3]>>,
+    /// The outline of each rigid projectile where it is now, as line strips, drawn under
+    /// `world/rigid/projectile_{k}`.
+    pub projectiles: Vec<Vec<Vec<[f32; 3]>>>,
 }
 
 /// A fragment as drawn.
@@ -212,8 +215,8 @@ pub struct History {
 /// A message from the solver to the recorder thread.
 #[derive(Clone, Debug)]
 pub enum Message {
-    /// An output frame.
-    Frame(Frame),
+    /// An output frame (boxed: it is far larger than the other message).
+    Frame(Box<Frame>),
     /// End of the run: final run metadata (wall time, status, ...), appended to the setup
     /// metadata and re-logged at `run/metadata`.
     Finish {
@@ -502,7 +505,7 @@ impl Recorder {
         let result = loop {
             match rx.recv() {
                 Ok(Message::Frame(frame)) => {
-                    if let Err(err) = self.log_frame(frame) {
+                    if let Err(err) = self.log_frame(*frame) {
                         break Err(err);
                     }
                 }
@@ -790,6 +793,18 @@ impl Recorder {
             self.rec
                 .log(FE_SURFACE_PATH, &mesh)
                 .map_err(self.log_err(FE_SURFACE_PATH))?;
+        }
+
+        for (k, strips) in frame.projectiles.iter().enumerate() {
+            let [r, g, b, _] = WALL_COLOR;
+            let path = format!("{RIGID_PATH}/projectile_{k}");
+            self.rec
+                .log(
+                    path.as_str(),
+                    &LineStrips3D::new(strips.iter().cloned())
+                        .with_colors([Rgba32::from_rgb(r, g, b)]),
+                )
+                .map_err(self.log_err(&path))?;
         }
 
         let first = self.first_triangles.take();
@@ -1423,6 +1438,7 @@ mod tests {
                 .collect(),
             events: vec![(k as f64 * 5e-7, format!("event {k}"))],
             surface_triangles: (k == 1).then(|| vec![[0, 1, 2]]),
+            projectiles: vec![vec![vec![[0.0, 0.0, t], [0.0, 0.0, t + 1.0]]]],
         }
     }
 
@@ -1490,7 +1506,7 @@ mod tests {
         let handle = spawn(Sink::File(path.clone()), setup(), rx).unwrap();
         let frames: Vec<Frame> = (0..3).map(frame).collect();
         for f in &frames {
-            tx.send(Message::Frame(f.clone())).unwrap();
+            tx.send(Message::Frame(Box::new(f.clone()))).unwrap();
         }
         if finish {
             tx.send(Message::Finish {
@@ -1524,14 +1540,14 @@ mod tests {
         let path = temp_rrd("bad_frame");
         let (tx, rx) = crossbeam::channel::bounded(4);
         let handle = spawn(Sink::File(path.clone()), setup(), rx).unwrap();
-        tx.send(Message::Frame(frame(0))).unwrap();
+        tx.send(Message::Frame(Box::new(frame(0)))).unwrap();
         let mut bad = frame(1);
         bad.fields[1].1.pop();
-        tx.send(Message::Frame(bad)).unwrap();
+        tx.send(Message::Frame(Box::new(bad))).unwrap();
         let err = handle.join().unwrap().unwrap_err();
         assert!(matches!(err, RecordError::InvalidData { .. }), "{err}");
         assert!(err.to_string().contains(&path.display().to_string()));
-        assert!(tx.send(Message::Frame(frame(2))).is_err());
+        assert!(tx.send(Message::Frame(Box::new(frame(2)))).is_err());
         assert_eq!(read_rrd(&path).unwrap().frames.len(), 1);
         std::fs::remove_file(&path).unwrap();
     }

@@ -293,14 +293,21 @@ pub fn run_scenario(
                     |event| match event {
                         Event::Sample(s, e, balance) => {
                             max_error = balance.max_error();
-                            push_sample(&mut history, s, e, balance.last_error(), converting);
+                            push_sample(
+                                &mut history,
+                                &model,
+                                s,
+                                e,
+                                balance.last_error(),
+                                converting,
+                            );
                         }
                         Event::Frame(s) => {
                             let history = std::mem::take(&mut history);
                             let frame = make_frame(&model, s, history, &mut cursor);
                             // A closed channel means the recorder stopped on an error (reported
                             // when it is joined): computing on would write nothing.
-                            if tx.send(Message::Frame(frame)).is_err() {
+                            if tx.send(Message::Frame(Box::new(frame))).is_err() {
                                 stop.store(true, Ordering::Relaxed);
                             }
                         }
@@ -451,11 +458,14 @@ fn progress_bar() -> indicatif::ProgressBar {
     bar
 }
 
-/// Appends one sample of the energies and the time step, and for a converting run the
+/// Appends one sample of the energies and the time step; for a converting run the
 /// fractions of points with R = 1 (`coupling/rk_fraction`) and with R > 0
-/// (`coupling/coupled_fraction`).
+/// (`coupling/coupled_fraction`); for each rigid projectile k its speed
+/// (`projectile_k/speed`, m/s) and how far its tip has moved along its axis
+/// (`projectile_k/travel`, m).
 fn push_sample(
     history: &mut History,
+    model: &Model,
     state: &State,
     e: &Energies,
     balance_error: f64,
@@ -482,6 +492,13 @@ fn push_sample(
                 history.series.push((name.to_string(), Vec::new()));
             }
         }
+        for k in 0..state.projectiles.len() {
+            for name in ["speed", "travel"] {
+                history
+                    .series
+                    .push((format!("projectile_{k}/{name}"), Vec::new()));
+            }
+        }
     }
     history.steps.push(state.step as i64);
     history.times.push(state.time);
@@ -495,6 +512,18 @@ fn push_sample(
         let partial = state.coupling.iter().filter(|&&r| r > 0.0).count() as f64 / n;
         history.series[values.len() + 1].1.push(full);
         history.series[values.len() + 2].1.push(partial);
+    }
+    let first = history.series.len() - 2 * state.projectiles.len();
+    for (k, ((tip, speed), p)) in state
+        .projectiles
+        .iter()
+        .zip(&model.conditions.projectiles)
+        .enumerate()
+    {
+        history.series[first + 2 * k].1.push(*speed);
+        history.series[first + 2 * k + 1]
+            .1
+            .push((tip - p.tip).dot(&p.axis));
     }
 }
 
@@ -580,6 +609,23 @@ pub fn make_frame(
         fragments: marks,
         events,
         surface_triangles,
+        projectiles: model
+            .conditions
+            .projectiles
+            .iter()
+            .zip(&state.projectiles)
+            .map(|(p, (tip, _))| {
+                p.outline(*tip)
+                    .iter()
+                    .map(|strip| {
+                        strip
+                            .iter()
+                            .map(|x| [x.x as f32, x.y as f32, x.z as f32])
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect(),
     }
 }
 

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::bc::{Conditions, Kinematic, LoadCurve, Pressure, RigidWall};
+use crate::bc::{Conditions, Kinematic, LoadCurve, Nose, Pressure, RigidProjectile, RigidWall};
 use crate::material::{Elastic, Hardening, Material, Plastic};
 use crate::mesh::{Axis, Mesh};
 use crate::solver::{Controls, Failure, Model, State};
@@ -21,6 +21,7 @@ pub const BUILT_IN: &[(&str, &str)] = &[
         include_str!("../scenarios/bar-pull-apart.toml"),
     ),
     ("elastic-bar", include_str!("../scenarios/elastic-bar.toml")),
+    ("rod-punch", include_str!("../scenarios/rod-punch.toml")),
     ("taylor-bar", include_str!("../scenarios/taylor-bar.toml")),
     (
         "taylor-bar-600",
@@ -401,6 +402,24 @@ pub enum ConditionSection {
         /// Normal pointing towards the body.
         normal: [f64; 3],
     },
+    /// A rigid projectile of revolution moving along its axis, with kinematic contact.
+    RigidProjectile {
+        /// "flat" or "ogive".
+        nose: NoseKind,
+        /// Caliber-radius-head of an ogive nose (≥ 0.5; 0.5 is a hemisphere).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        crh: Option<f64>,
+        /// Shank radius (m).
+        radius: f64,
+        /// Length from the tip to the rear face (m).
+        length: f64,
+        /// Mass of the modelled part (kg): a quarter model carries a quarter of the mass.
+        mass: f64,
+        /// Position of the tip at t = 0 (m).
+        tip: [f64; 3],
+        /// Initial velocity (m/s); its direction is the axis.
+        velocity: [f64; 3],
+    },
     /// Pressure on boundary faces (positive pushes into the body), times a load curve.
     Pressure {
         /// Faces whose nodes all lie in this selection.
@@ -411,6 +430,16 @@ pub enum ConditionSection {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         curve: Option<Vec<[f64; 2]>>,
     },
+}
+
+/// The nose of a rigid projectile.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoseKind {
+    /// A flat face.
+    Flat,
+    /// A tangent ogive (give `crh`).
+    Ogive,
 }
 
 fn all_axes() -> Vec<Axis> {
@@ -1007,9 +1036,82 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
                 check_selection(file, &f("faces"), faces)?;
                 check_curve(file, &f("curve"), curve)?;
             }
+            ConditionSection::RigidProjectile {
+                nose,
+                crh,
+                radius,
+                length,
+                mass,
+                velocity,
+                ..
+            } => {
+                positive(file, &f("radius"), *radius)?;
+                positive(file, &f("length"), *length)?;
+                positive(file, &f("mass"), *mass)?;
+                if Vec3::from(*velocity).norm() == 0.0 {
+                    return bad(
+                        &f("velocity"),
+                        "must not be zero: its direction is the axis".into(),
+                    );
+                }
+                match (nose, crh) {
+                    (NoseKind::Ogive, None) => {
+                        return bad(&f("crh"), "an ogive nose needs its crh".into())
+                    }
+                    (NoseKind::Ogive, Some(crh)) if *crh < 0.5 => {
+                        return bad(&f("crh"), format!("must be at least 0.5, got {crh}"))
+                    }
+                    (NoseKind::Flat, Some(_)) => {
+                        return bad(&f("crh"), "a flat nose has no crh".into())
+                    }
+                    _ => {}
+                }
+                let projectile = projectile_of(c).expect("a rigid projectile");
+                if projectile.nose_length() > *length {
+                    return bad(
+                        &f("length"),
+                        format!(
+                            "must be at least the nose length {:.6e} m, got {length}",
+                            projectile.nose_length()
+                        ),
+                    );
+                }
+            }
         }
     }
     Ok(())
+}
+
+/// The projectile a `rigid-projectile` condition describes (validated), None for other
+/// conditions.
+fn projectile_of(c: &ConditionSection) -> Option<RigidProjectile> {
+    let ConditionSection::RigidProjectile {
+        nose,
+        crh,
+        radius,
+        length,
+        mass,
+        tip,
+        velocity,
+    } = c
+    else {
+        return None;
+    };
+    let v = Vec3::from(*velocity);
+    Some(RigidProjectile {
+        nose: match nose {
+            NoseKind::Flat => Nose::Flat,
+            NoseKind::Ogive => Nose::Ogive {
+                crh: crh.unwrap_or(0.5),
+            },
+        },
+        radius: *radius,
+        length: *length,
+        mass: *mass,
+        axis: v.normalize(),
+        tip: Vec3::from(*tip),
+        speed: v.norm(),
+    })
 }
 
 /// The most frames a run may write.
@@ -1333,6 +1435,9 @@ impl Loaded {
                         velocity[i] = Vec3::from(*v);
                     }
                 }
+                ConditionSection::RigidProjectile { .. } => conditions
+                    .projectiles
+                    .push(projectile_of(c).expect("a rigid projectile")),
                 ConditionSection::RigidWall { point, normal } => conditions.walls.push(RigidWall {
                     point: Vec3::from(*point),
                     normal: Vec3::from(*normal).normalize(),

@@ -8,7 +8,9 @@
 //! 1. v^{n+½} = v^{n−½} + Δt^n M⁻¹ f^n, Δt^n = ½ (Δt^{n−½} + Δt^{n+½});
 //! 2. kinematic conditions (fixed, prescribed velocity at t^{n+½}, symmetry) overwrite their
 //!    components; rigid walls remove the normal velocity that would carry a node through them
-//!    (kinematic contact, as LS-DYNA's planar rigid wall);
+//!    (kinematic contact, as LS-DYNA's planar rigid wall); rigid projectiles move nodes that
+//!    would end the step inside them onto their surface, and the nodes' axial impulses slow
+//!    them down ([`crate::bc::RigidProjectile`]);
 //! 3. x^{n+1} = x^n + Δt^{n+½} v^{n+½};
 //! 4. conversion triggers and failure criteria met by the last stress update fire, and the
 //!    stencils they touch are rebuilt ([`evolve`]; RK coefficients follow the nodal motion);
@@ -576,6 +578,9 @@ pub struct State {
     subcell_tensor: Vec<Mat3>,
     /// Force each rigid wall exerted on the body over the last step (N).
     pub wall_forces: Vec<Vec3>,
+    /// Every rigid projectile's tip position (m) and speed along its axis at the last half
+    /// step (m/s).
+    pub projectiles: Vec<(Vec3, f64)>,
     /// Work done by loads and kinematic conditions (J).
     pub external_work: f64,
     /// Energy taken by walls (J).
@@ -760,6 +765,12 @@ impl State {
             subcell_stress: vec![Mat3::zeros(); model.integration.subcell_volume.len()],
             subcell_tensor: vec![Mat3::zeros(); model.integration.subcell_volume.len()],
             wall_forces: vec![Vec3::zeros(); model.conditions.walls.len()],
+            projectiles: model
+                .conditions
+                .projectiles
+                .iter()
+                .map(|p| (p.tip, p.speed))
+                .collect(),
             external_work: 0.0,
             contact_energy: 0.0,
             initial_energy: 0.0,
@@ -815,7 +826,13 @@ impl State {
     pub fn energies(&self, model: &Model) -> Energies {
         let kinetic = fixed_sum(self.v.len(), |i| {
             0.5 * model.mass[i] * self.v[i].norm_squared()
-        });
+        }) + model
+            .conditions
+            .projectiles
+            .iter()
+            .zip(&self.projectiles)
+            .map(|(p, (_, speed))| 0.5 * p.mass * speed * speed)
+            .sum::<f64>();
         let p = &self.points;
         Energies {
             kinetic,
@@ -961,6 +978,30 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
             }
         }
         state.wall_forces.push(total / dt_avg);
+    }
+    for (projectile, (tip, speed)) in model
+        .conditions
+        .projectiles
+        .iter()
+        .zip(state.projectiles.iter_mut())
+    {
+        let tip_next = *tip + projectile.axis * (dt * *speed);
+        let mut axial = 0.0;
+        for i in 0..state.v.len() {
+            if let Some((depth, normal)) =
+                projectile.penetration(tip_next, state.x[i] + dt * state.v[i])
+            {
+                let before = state.v[i];
+                state.v[i] += normal * (depth / dt);
+                let impulse = model.mass[i] * (state.v[i] - before);
+                contact_work += impulse.dot(&(0.5 * (v_old[i] + state.v[i])));
+                axial += impulse.dot(&projectile.axis);
+            }
+        }
+        let before = *speed;
+        *speed -= axial / projectile.mass;
+        contact_work += 0.5 * projectile.mass * (*speed * *speed - before * before);
+        *tip += projectile.axis * (dt * *speed);
     }
     // Work of the loads over the step, with the final half-step velocities.
     if !model.conditions.pressures.is_empty() {

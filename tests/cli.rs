@@ -104,6 +104,35 @@ fn a_bad_override_is_validated_like_the_file() {
     );
 }
 
+/// A rigid projectile's nose must be consistent: an ogive needs its crh, at least 0.5, and the
+/// body must be at least as long as the nose.
+#[test]
+fn rigid_projectile_fields_are_checked() {
+    let cases = [
+        ("condition.2.crh=0.3", "condition[2].crh", "at least 0.5"),
+        (
+            "condition.2.length=5e-3",
+            "condition[2].length",
+            "nose length",
+        ),
+        (
+            "condition.2.velocity=[0.0, 0.0, 0.0]",
+            "condition[2].velocity",
+            "must not be zero",
+        ),
+        (
+            "condition.2.nose=\"flat\"",
+            "condition[2].crh",
+            "a flat nose has no crh",
+        ),
+    ];
+    for (set, field, reason) in cases {
+        let (code, _, err) = kcview(&["check", "rod-punch", "--set", set]);
+        assert_clean_failure(code, &err);
+        assert!(err.contains(field) && err.contains(reason), "{set}: {err}");
+    }
+}
+
 /// A coupled run needs a trigger, and a trigger must name a variable the material has: both
 /// are load-time errors naming the field.
 #[test]
@@ -159,7 +188,7 @@ fn unknown_scenario_and_missing_file() {
     assert!(
         err.contains(
             "'no-such-scenario' is neither a built-in scenario \
-             (bar-pull-apart, elastic-bar, taylor-bar, taylor-bar-600) nor a file"
+             (bar-pull-apart, elastic-bar, rod-punch, taylor-bar, taylor-bar-600) nor a file"
         ),
         "{err}"
     );
@@ -175,12 +204,7 @@ fn list_and_check_built_ins() {
             && out.lines().any(|l| l.starts_with("bar-pull-apart")),
         "{out}"
     );
-    for name in [
-        "bar-pull-apart",
-        "elastic-bar",
-        "taylor-bar",
-        "taylor-bar-600",
-    ] {
+    for (name, _) in kcview::scenario::BUILT_IN {
         let (code, out, err) = kcview(&["check", name]);
         assert_eq!(code, 0, "{err}");
         assert!(out.contains("valid"), "{out}");

@@ -79,3 +79,45 @@ fn prescribed_velocity_with_load_curve_and_fixed_nodes() {
     println!("energy balance error {max_error:.3e}");
     assert!(max_error < 0.01, "energy balance error {max_error:e}");
 }
+
+/// The `rod-punch` projectile, coarse (4 × 8 divisions, 10 µs, FE): the contact impulses slow
+/// the projectile by exactly what the rod gains, so the axial momentum of rod and projectile
+/// is conserved to 1e-10 of the projectile's (the symmetry planes act across the axis only);
+/// the energy the contact takes balances to 1 %; the projectile has slowed and the rod moves.
+#[test]
+fn a_rigid_projectile_conserves_axial_momentum_and_energy() {
+    let sets: Vec<String> = [
+        "method=\"fe\"",
+        "end_time=10e-6",
+        "mesh.radial_divisions=4",
+        "mesh.axial_divisions=8",
+    ]
+    .map(String::from)
+    .to_vec();
+    let loaded = scenario::load("rod-punch", &sets).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let projectile = model.conditions.projectiles[0];
+    let momentum = |state: &kcview::solver::State| {
+        let body: f64 = (0..model.points())
+            .map(|i| model.mass[i] * state.v[i].z)
+            .sum();
+        body + projectile.mass * state.projectiles[0].1 * projectile.axis.z
+    };
+    let before = momentum(&state);
+    let (outcome, max_error) = common::run_to_end(&loaded, &model, &mut state, |_| {});
+    assert_eq!(outcome, Outcome::Completed);
+    let after = momentum(&state);
+    let scale = projectile.mass * projectile.speed;
+    assert!(
+        (after - before).abs() < 1e-10 * scale,
+        "axial momentum {before:e} → {after:e}"
+    );
+    let speed = state.projectiles[0].1;
+    assert!(speed < projectile.speed, "speed {speed}");
+    let body: f64 = (0..model.points())
+        .map(|i| model.mass[i] * state.v[i].z)
+        .sum();
+    assert!(body < 0.0, "rod momentum {body:e}");
+    println!("projectile speed {speed:.2} m/s; energy balance error {max_error:.3e}");
+    assert!(max_error < 0.01, "energy balance error {max_error:e}");
+}
