@@ -10,7 +10,8 @@
 //!    components; rigid walls remove the normal velocity that would carry a node through them
 //!    (kinematic contact, as LS-DYNA's planar rigid wall); rigid projectiles move nodes that
 //!    would end the step inside them onto their surface, and the nodes' axial impulses slow
-//!    them down ([`crate::bc::RigidProjectile`]);
+//!    them down ([`crate::bc::RigidProjectile`]); components a kinematic condition prescribes
+//!    are left alone, so such nodes neither move nor resist;
 //! 3. x^{n+1} = x^n + Δt^{n+½} v^{n+½};
 //! 4. conversion triggers and failure criteria met by the last stress update fire, and the
 //!    stencils they touch are rebuilt ([`evolve`]; RK coefficients follow the nodal motion);
@@ -146,6 +147,9 @@ pub struct Model {
     pub point_length: Vec<f64>,
     /// Boundary faces of the FE mesh (for the recording).
     pub surface: Vec<Face>,
+    /// The velocity components kinematic conditions prescribe at every node, when the model
+    /// has rigid projectiles (their contact leaves these components alone); else empty.
+    pub constrained: Vec<crate::bc::Components>,
     /// Initial temperature (K).
     pub initial_temperature: f64,
     /// The RK particles' setup, when points are or may become RK (methods `rk`, `coupled`).
@@ -654,6 +658,17 @@ impl Model {
             .map(|adj| adj.iter().map(|&(e, _)| element_length[e]).sum::<f64>() / adj.len() as f64)
             .collect();
         let surface = mesh.boundary_faces();
+        let mut constrained = Vec::new();
+        if !conditions.projectiles.is_empty() {
+            constrained = vec![[false; 3]; mesh.nodes.len()];
+            for cond in &conditions.kinematic {
+                for &i in &cond.nodes {
+                    for c in 0..3 {
+                        constrained[i][c] |= cond.components[c];
+                    }
+                }
+            }
+        }
         Ok(Model {
             mesh,
             integration,
@@ -667,6 +682,7 @@ impl Model {
             element_wave_modulus,
             point_length,
             surface,
+            constrained,
             initial_temperature,
             rk: None,
             fracture: None,
@@ -683,6 +699,7 @@ impl Model {
             + size_of_val(&self.mass[..])
             + size_of_val(&self.point_material[..])
             + size_of_val(&self.point_length[..])
+            + size_of_val(&self.constrained[..])
             + size_of_val(&self.element_volume[..])
             + size_of_val(&self.element_wave_modulus[..])
             + self.rk.as_ref().map_or(0, |rk| {
@@ -991,9 +1008,14 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
             if let Some((depth, normal)) =
                 projectile.penetration(tip_next, state.x[i] + dt * state.v[i])
             {
-                let before = state.v[i];
-                state.v[i] += normal * (depth / dt);
-                let impulse = model.mass[i] * (state.v[i] - before);
+                let mut push = normal * (depth / dt);
+                for c in 0..3 {
+                    if model.constrained[i][c] {
+                        push[c] = 0.0;
+                    }
+                }
+                state.v[i] += push;
+                let impulse = model.mass[i] * push;
                 contact_work += impulse.dot(&(0.5 * (v_old[i] + state.v[i])));
                 axial += impulse.dot(&projectile.axis);
             }

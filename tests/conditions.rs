@@ -121,3 +121,36 @@ fn a_rigid_projectile_conserves_axial_momentum_and_energy() {
     println!("projectile speed {speed:.2} m/s; energy balance error {max_error:.3e}");
     assert!(max_error < 0.01, "energy balance error {max_error:e}");
 }
+
+/// Fixed nodes in the projectile's path keep their prescribed (zero) velocity: the contact
+/// leaves prescribed components alone. The coarse `rod-punch` with its struck face fixed, 2 µs:
+/// the face's nodes have not moved, and the energy still balances to 1 %.
+#[test]
+fn a_rigid_projectile_leaves_prescribed_components_alone() {
+    let sets: Vec<String> = [
+        "method=\"fe\"",
+        "end_time=2e-6",
+        "mesh.radial_divisions=4",
+        "mesh.axial_divisions=8",
+        "condition=[{type=\"symmetry\", axis=\"x\"}, {type=\"symmetry\", axis=\"y\"}, \
+         {type=\"fixed\", nodes={plane=\"z\", at=16e-3}}, {type=\"rigid-projectile\", \
+         nose=\"ogive\", crh=3.0, radius=3e-3, length=30e-3, mass=0.02, \
+         tip=[0.0, 0.0, 16.0001e-3], velocity=[0.0, 0.0, -800.0]}]",
+    ]
+    .map(String::from)
+    .to_vec();
+    let loaded = scenario::load("rod-punch", &sets).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let (outcome, max_error) = common::run_to_end(&loaded, &model, &mut state, |_| {});
+    assert_eq!(outcome, Outcome::Completed);
+    let face: Vec<usize> = (0..model.points())
+        .filter(|&i| (model.mesh.nodes[i].z - 16e-3).abs() < 1e-9)
+        .collect();
+    assert!(!face.is_empty());
+    let travel = (state.projectiles[0].0 - model.conditions.projectiles[0].tip).norm();
+    assert!(travel > 1e-3, "the projectile went {travel:e} m into the face");
+    for &i in &face {
+        assert_eq!(state.x[i], model.mesh.nodes[i], "node {i} moved");
+    }
+    assert!(max_error < 0.01, "energy balance error {max_error:e}");
+}
