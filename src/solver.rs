@@ -33,8 +33,10 @@
 //! keeps a margin of at least 10 %.
 //!
 //! RK points have a step of their own that needs no element: Δt_I = s κ ℓ_I / (Q + √(Q² + c²))
-//! with ℓ_I = ℓ_I⁰ σ_min(F_I) (ℓ_I⁰ the mean reference length V/A_max of the point's elements,
-//! σ_min the smallest principal stretch), c at the current density and κ = 0.9
+//! with ℓ_I = ℓ_I⁰ s_I (ℓ_I⁰ the mean reference length V/A_max of the point's elements, s_I how
+//! much the thinnest direction of the point's kernel support has stretched: its smallest
+//! semi-axis under F_I over its reference one, σ_min(F_I) for a spherical support), c at the
+//! current density and κ = 0.9
 //! ([`RK_TIME_STEP_FACTOR`]). Elements whose nodes are all RK particles are skipped, so an
 //! RK region whose FE elements tangle does not stop the run; an element with some RK nodes
 //! keeps the element formula times 1 − (1 − κ) max R. Why κ: RK stiffness acts on nodal values
@@ -44,7 +46,9 @@
 //! (4 × 4 divisions), at c = 1.5. Measured (the safety factor s raised past 1 in a test
 //! harness): the RK elastic bar runs stable at s = 1.05 and inverts an octant within 7 µs at
 //! s = 1.1, so its critical s·κ lies in 0.95–0.99; the RK Taylor bar (6 × 60, 30 µs) is
-//! stable to s = 1.4 (energy balance 4.3e-3). The defaults (s = 0.9, κ = 0.9) run RK points at
+//! stable to s = 1.4 (energy balance 2.3e-3 at s = 1, 4.3e-3 at 1.4, 1.3e-2 at 1.5; measured
+//! again with the support stretch s_I, which replaced σ_min(F_I) and saves 14 % of the coupled
+//! Taylor bar's steps over its first 10 µs). The defaults (s = 0.9, κ = 0.9) run RK points at
 //! 0.81 of the formula, a margin of 14 % or more below the bar's limit, which also covers the
 //! cylinder's 1.18.
 //!
@@ -1664,24 +1668,48 @@ pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), F
     Ok(())
 }
 
-/// The smallest principal stretch σ_min(F) = √λ_min(C), C = FᵀF, in closed form (the
-/// trigonometric solution of the characteristic cubic, Smith 1961): λ_min = q + 2 p cos(φ +
-/// 2π/3) with q = tr C / 3, p² = |C − q 1|² / 6, cos 3φ = det((C − q 1)/p) / 2. Every
-/// compressed point needs it every step: it takes 60 ns against 370 ns for nalgebra's
-/// iterative `symmetric_eigenvalues` (measured, one core); its absolute error is of order
-/// ε λ_max.
+/// The smallest principal stretch σ_min(F) = √λ_min(FᵀF).
 fn smallest_stretch(f: &Mat3) -> f64 {
-    let c = f.transpose() * f;
+    symmetric_extremes(&(f.transpose() * f)).0.max(0.0).sqrt()
+}
+
+/// The smallest and the largest eigenvalue of the symmetric matrix `c`, in closed form (the
+/// trigonometric solution of the characteristic cubic, Smith 1961): λ = q + 2 p cos(φ + 2πk/3)
+/// with q = tr c / 3, p² = |c − q 1|² / 6, cos 3φ = det((c − q 1)/p) / 2; k = 0 gives the
+/// largest, k = 1 the smallest. Every compressed point needs one every step: it takes 60 ns
+/// against 370 ns for nalgebra's iterative `symmetric_eigenvalues` (measured, one core); its
+/// absolute error is of order ε |λ|_max.
+fn symmetric_extremes(c: &Mat3) -> (f64, f64) {
     let q = c.trace() / 3.0;
     let shifted = c - Mat3::identity() * q;
     let p = (shifted.norm_squared() / 6.0).sqrt();
-    if p <= f64::EPSILON * q {
-        return q.max(0.0).sqrt();
+    if p <= f64::EPSILON * q.abs() {
+        return (q, q);
     }
     let cos_3phi = (0.5 * (shifted / p).determinant()).clamp(-1.0, 1.0);
     let phi = cos_3phi.acos() / 3.0;
-    let lambda_min = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
-    lambda_min.max(0.0).sqrt()
+    let largest = q + 2.0 * p * phi.cos();
+    let smallest = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    (smallest, largest)
+}
+
+/// How much the thinnest direction of the point's kernel support has stretched: its smallest
+/// semi-axis now over its smallest semi-axis in the reference configuration. The support
+/// {Y : Yᵀ A Y < 1} maps to {y : yᵀ F⁻ᵀ A F⁻¹ y < 1}, whose smallest semi-axis is
+/// 1/√λ_max(F⁻ᵀ A F⁻¹). For a sphere this is σ_min(F); for an ellipsoid it follows each
+/// direction's own spacing (a support thin radially and crushed axially is limited by
+/// whichever is thinner now, not by the product of the two).
+fn support_stretch(f: &Mat3, metric: &Mat3) -> f64 {
+    let Some(f_inv) = f.try_inverse() else {
+        return 0.0;
+    };
+    let now = symmetric_extremes(&(f_inv.transpose() * metric * f_inv)).1;
+    let reference = symmetric_extremes(metric).1;
+    if now > 0.0 {
+        (reference / now).sqrt()
+    } else {
+        0.0
+    }
 }
 
 /// x > 0, false for NaN: the test a volume or a det F must pass.
@@ -1765,7 +1793,10 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, Limiter), 
                     return (f64::INFINITY, i);
                 }
                 let f = work.def_grad;
-                let stretch = smallest_stretch(&f);
+                let stretch = match model.rk.as_ref() {
+                    Some(rk) => support_stretch(&f, &rk.support[i].metric),
+                    None => smallest_stretch(&f),
+                };
                 let m = model.material_of(i);
                 let c = (m.dilatational_modulus() / m.density() * f.determinant().max(0.0)).sqrt();
                 let length = model.point_length[i] * stretch;

@@ -148,7 +148,10 @@ fn a_rigid_projectile_leaves_prescribed_components_alone() {
         .collect();
     assert!(!face.is_empty());
     let travel = (state.projectiles[0].0 - model.conditions.projectiles[0].tip).norm();
-    assert!(travel > 1e-3, "the projectile went {travel:e} m into the face");
+    assert!(
+        travel > 1e-3,
+        "the projectile went {travel:e} m into the face"
+    );
     for &i in &face {
         assert_eq!(state.x[i], model.mesh.nodes[i], "node {i} moved");
     }
