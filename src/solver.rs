@@ -1677,8 +1677,9 @@ fn smallest_stretch(f: &Mat3) -> f64 {
 /// trigonometric solution of the characteristic cubic, Smith 1961): λ = q + 2 p cos(φ + 2πk/3)
 /// with q = tr c / 3, p² = |c − q 1|² / 6, cos 3φ = det((c − q 1)/p) / 2; k = 0 gives the
 /// largest, k = 1 the smallest. Every compressed point needs one every step: it takes 60 ns
-/// against 370 ns for nalgebra's iterative `symmetric_eigenvalues` (measured, one core); its
-/// absolute error is of order ε |λ|_max.
+/// against 370 ns for nalgebra's iterative `symmetric_eigenvalues` (measured, one core). Its
+/// error is of order ε |λ|_max, but of order √ε |λ|_max for an eigenvalue that nearly
+/// coincides with another (acos is ill-conditioned at ±1): ample for a step length.
 fn symmetric_extremes(c: &Mat3) -> (f64, f64) {
     let q = c.trace() / 3.0;
     let shifted = c - Mat3::identity() * q;
@@ -1835,9 +1836,10 @@ impl std::fmt::Display for Limiter {
 mod tests {
     use super::*;
 
-    /// The closed form's λ_min agrees with an iterative eigen-solve to 1e-12 λ_max,
-    /// for isotropic, crushed (stretches 15.6, 12.7, 0.005 as at the Taylor rod's wall) and
-    /// rotated, sheared gradients.
+    /// The closed form's λ_min and λ_max agree with an iterative eigen-solve to 1e-12 λ_max
+    /// (1e-7 for a λ_max that another eigenvalue shares: the method's √ε), for isotropic,
+    /// crushed (stretches 15.6, 12.7, 0.005 as at the Taylor rod's wall) and rotated, sheared
+    /// gradients.
     #[test]
     fn smallest_stretch_matches_the_eigen_solve() {
         let rotation = nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.0).into_inner();
@@ -1850,13 +1852,44 @@ mod tests {
             Mat3::new(2.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 1e-3),
         ];
         for f in cases {
-            let reference = (f.transpose() * f).symmetric_eigenvalues();
-            let expected = reference.min();
+            let c = f.transpose() * f;
+            let reference = c.symmetric_eigenvalues();
             let got = smallest_stretch(&f).powi(2);
             assert!(
-                (got - expected).abs() <= 1e-12 * reference.max(),
-                "{f}: λ_min {got} against {expected}"
+                (got - reference.min()).abs() <= 1e-12 * reference.max(),
+                "{f}: λ_min {got} against {}",
+                reference.min()
             );
+            let (_, largest) = symmetric_extremes(&c);
+            let coincident = reference
+                .iter()
+                .filter(|&&v| reference.max() - v < 1e-6 * reference.max())
+                .count()
+                > 1;
+            let tolerance = if coincident { 1e-7 } else { 1e-12 };
+            assert!(
+                (largest - reference.max()).abs() <= tolerance * reference.max(),
+                "{f}: λ_max {largest} against {}",
+                reference.max()
+            );
+        }
+    }
+
+    /// The support stretch is σ_min(F) for a sphere, and follows each direction's own
+    /// spacing for an ellipsoid: semi-axes (1, 1, 0.5) mm crushed to 0.8 along z give 0.8;
+    /// squeezed to 0.6 along x they give 1 (the thinnest semi-axis is still the 0.5 along z),
+    /// where σ_min(F) would say 0.6. To 1e-12.
+    #[test]
+    fn support_stretch_follows_the_thinnest_direction() {
+        let rotation = nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.0).into_inner();
+        let f = rotation * Mat3::new(1.0, 0.8, 0.0, 0.0, 1.0, 0.3, 0.1, 0.0, 0.9);
+        let sphere = crate::rk::Support::sphere(1e-3);
+        assert!((support_stretch(&f, &sphere.metric) - smallest_stretch(&f)).abs() < 1e-12);
+        let metric = Mat3::from_diagonal(&Vec3::new(1.0, 1.0, 4.0)) / (1e-3 * 1e-3);
+        for (stretches, expected) in [([1.0, 1.0, 0.8], 0.8), ([0.6, 1.0, 1.0], 1.0)] {
+            let f = rotation * Mat3::from_diagonal(&Vec3::from(stretches));
+            let got = support_stretch(&f, &metric);
+            assert!((got - expected).abs() < 1e-12, "{stretches:?}: {got}");
         }
     }
 }
