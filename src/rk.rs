@@ -101,6 +101,8 @@ pub struct Support {
     pub reach: Vec3,
     /// Its largest semi-axis (m).
     pub radius: f64,
+    /// Its smallest semi-axis (m).
+    pub thinnest: f64,
 }
 
 impl Support {
@@ -119,6 +121,7 @@ impl Support {
             metric: 0.5 * (inverse + inverse.transpose()),
             reach: Vec3::from_fn(|i, _| t[(i, i)].sqrt()),
             radius: eigen.eigenvalues.max().sqrt(),
+            thinnest: eigen.eigenvalues.min().sqrt(),
         })
     }
 
@@ -128,6 +131,7 @@ impl Support {
             metric: Mat3::identity() / (a * a),
             reach: Vec3::repeat(a),
             radius: a,
+            thinnest: a,
         }
     }
 

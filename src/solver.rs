@@ -56,7 +56,7 @@
 //!
 //! q = ρ L (C_Q L (tr D)² − C_L c tr D) for tr D < 0, else 0 (von Neumann–Richtmyer quadratic
 //! plus Landshoff linear term), L = L₀ σ_min(F) the point's current length in its most
-//! compressed direction, the length the time step uses for RK points. L₀ J^⅓ would keep L
+//! compressed direction, never longer than the length the RK time step uses. L₀ J^⅓ would keep L
 //! near L₀ in an isochoric crush: at the Taylor rod's axis by the wall (600 m/s, axial stretch
 //! 0.005, J ≈ 1) it was 200 times the point's thickness, so q acted as a viscosity with a
 //! stable step far below the one taken, and the first step with tr D < 0 there grew into an
@@ -1694,20 +1694,19 @@ fn symmetric_extremes(c: &Mat3) -> (f64, f64) {
     (smallest, largest)
 }
 
-/// How much the thinnest direction of the point's kernel support has stretched: its smallest
-/// semi-axis now over its smallest semi-axis in the reference configuration. The support
-/// {Y : Yᵀ A Y < 1} maps to {y : yᵀ F⁻ᵀ A F⁻¹ y < 1}, whose smallest semi-axis is
+/// How much the thinnest direction of the kernel support `support` has stretched under `f`:
+/// its smallest semi-axis now over its smallest semi-axis in the reference configuration.
+/// The support {Y : Yᵀ A Y < 1} maps to {y : yᵀ F⁻ᵀ A F⁻¹ y < 1}, whose smallest semi-axis is
 /// 1/√λ_max(F⁻ᵀ A F⁻¹). For a sphere this is σ_min(F); for an ellipsoid it follows each
 /// direction's own spacing (a support thin radially and crushed axially is limited by
-/// whichever is thinner now, not by the product of the two).
-fn support_stretch(f: &Mat3, metric: &Mat3) -> f64 {
+/// whichever is thinner now, not by the product of the two). Never below σ_min(F).
+fn support_stretch(f: &Mat3, support: &crate::rk::Support) -> f64 {
     let Some(f_inv) = f.try_inverse() else {
         return 0.0;
     };
-    let now = symmetric_extremes(&(f_inv.transpose() * metric * f_inv)).1;
-    let reference = symmetric_extremes(metric).1;
+    let now = symmetric_extremes(&(f_inv.transpose() * support.metric * f_inv)).1;
     if now > 0.0 {
-        (reference / now).sqrt()
+        1.0 / (now.sqrt() * support.thinnest)
     } else {
         0.0
     }
@@ -1795,7 +1794,7 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, Limiter), 
                 }
                 let f = work.def_grad;
                 let stretch = match model.rk.as_ref() {
-                    Some(rk) => support_stretch(&f, &rk.support[i].metric),
+                    Some(rk) => support_stretch(&f, &rk.support[i]),
                     None => smallest_stretch(&f),
                 };
                 let m = model.material_of(i);
@@ -1884,11 +1883,13 @@ mod tests {
         let rotation = nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.0).into_inner();
         let f = rotation * Mat3::new(1.0, 0.8, 0.0, 0.0, 1.0, 0.3, 0.1, 0.0, 0.9);
         let sphere = crate::rk::Support::sphere(1e-3);
-        assert!((support_stretch(&f, &sphere.metric) - smallest_stretch(&f)).abs() < 1e-12);
-        let metric = Mat3::from_diagonal(&Vec3::new(1.0, 1.0, 4.0)) / (1e-3 * 1e-3);
+        assert!((support_stretch(&f, &sphere) - smallest_stretch(&f)).abs() < 1e-12);
+        let ellipsoid =
+            crate::rk::Support::from_tensor(Mat3::from_diagonal(&Vec3::new(1.0, 1.0, 0.25)) * 1e-6)
+                .unwrap();
         for (stretches, expected) in [([1.0, 1.0, 0.8], 0.8), ([0.6, 1.0, 1.0], 1.0)] {
             let f = rotation * Mat3::from_diagonal(&Vec3::from(stretches));
-            let got = support_stretch(&f, &metric);
+            let got = support_stretch(&f, &ellipsoid);
             assert!((got - expected).abs() < 1e-12, "{stretches:?}: {got}");
         }
     }
