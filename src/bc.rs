@@ -172,8 +172,8 @@ impl RigidProjectile {
     }
 
     /// How deep the point `y` lies inside the projectile whose tip is at `tip`, and the unit
-    /// outward normal of the nearest surface: None outside. On the axis the normal has no
-    /// radial part.
+    /// outward normal of the nearest surface: None outside. A point on the axis leaves along
+    /// it, through the tip or the rear face, the way a node on two symmetry planes can move.
     pub fn penetration(&self, tip: Vec3, y: Vec3) -> Option<(f64, Vec3)> {
         let d = y - tip;
         let behind = -d.dot(&self.axis);
@@ -182,35 +182,33 @@ impl RigidProjectile {
         if behind <= 0.0 || behind >= self.length || r >= self.profile(behind) {
             return None;
         }
-        let e_r = if r > 1e-12 * self.radius {
-            radial / r
-        } else {
-            Vec3::zeros()
-        };
         let nose = self.nose_length();
         let rear = (self.length - behind, -self.axis);
-        let surface = match self.nose {
-            Nose::Flat => {
-                let front = (behind, self.axis);
-                if front.0 < self.radius - r {
-                    front
-                } else {
-                    (self.radius - r, e_r)
+        let surface = if r <= 1e-12 * self.radius {
+            // On the axis (where symmetry planes meet) the way out is along it, through the tip.
+            (behind, self.axis)
+        } else {
+            let e_r = radial / r;
+            match self.nose {
+                Nose::Flat => {
+                    let front = (behind, self.axis);
+                    if front.0 < self.radius - r {
+                        front
+                    } else {
+                        (self.radius - r, e_r)
+                    }
                 }
+                Nose::Ogive { crh } if behind < nose => {
+                    let s = 2.0 * crh * self.radius;
+                    // The arc's centre in the meridian plane (behind, r) = (nose, −(s − a)).
+                    let (dt, dr) = (behind - nose, r + s - self.radius);
+                    let distance = dt.hypot(dr);
+                    (s - distance, (-self.axis * dt + e_r * dr) / distance)
+                }
+                Nose::Ogive { .. } => (self.radius - r, e_r),
             }
-            Nose::Ogive { crh } if behind < nose => {
-                let s = 2.0 * crh * self.radius;
-                // The arc's centre in the meridian plane (behind, r) = (nose, −(s − a)).
-                let (dt, dr) = (behind - nose, r + s - self.radius);
-                let distance = dt.hypot(dr);
-                let normal = (-self.axis * dt + e_r * dr) / distance;
-                (s - distance, normal.try_normalize(0.0).unwrap_or(self.axis))
-            }
-            Nose::Ogive { .. } => (self.radius - r, e_r),
         };
-        let (depth, normal) = if rear.0 < surface.0 { rear } else { surface };
-        let normal = normal.try_normalize(0.0).unwrap_or(self.axis);
-        Some((depth, normal))
+        Some(if rear.0 < surface.0 { rear } else { surface })
     }
 }
 
@@ -300,6 +298,11 @@ mod tests {
                 .penetration(p.tip, y + normal * (depth + 1e-9 * a))
                 .is_none());
         }
+        let (depth, normal) = p.penetration(p.tip, Vec3::new(0.0, 0.0, 0.2 * a)).unwrap();
+        assert!(
+            (depth - 0.2 * a).abs() < 1e-15 && normal == p.axis,
+            "axis: out through the tip"
+        );
         assert!(p.penetration(p.tip, Vec3::new(0.0, 0.0, -1e-6)).is_none());
         assert!(p
             .penetration(p.tip, Vec3::new(1.01 * a, 0.0, 0.05))
