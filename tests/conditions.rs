@@ -5,6 +5,7 @@ mod common;
 
 use kcview::run::Outcome;
 use kcview::scenario;
+use kcview::solver::{Model, State};
 use kcview::Vec3;
 
 /// A 10 mm elastic steel cube of 3 × 3 × 3 elements, run for 20 µs.
@@ -12,7 +13,7 @@ fn block() -> String {
     common::steel_block(20e-6, [0.01; 3], [3, 3, 3])
 }
 
-fn run(text: &str) -> (kcview::solver::Model, kcview::solver::State, f64) {
+fn run(text: &str) -> (Model, State, f64) {
     let loaded = scenario::parse(text, "test scenario", "test", &[]).unwrap();
     let (model, mut state) = loaded.build().unwrap();
     let (outcome, error) = common::run_to_end(&loaded, &model, &mut state, |_| {});
@@ -80,44 +81,54 @@ fn prescribed_velocity_with_load_curve_and_fixed_nodes() {
     assert!(max_error < 0.01, "energy balance error {max_error:e}");
 }
 
+/// The coarse `rod-punch` (FE, 4 × 8 divisions) with `overrides`, run to its end: the model,
+/// the state at the start and at the end, and the run's energy balance error.
+fn coarse_punch(overrides: &[&str]) -> (Model, State, State, f64) {
+    let sets: Vec<String> = [
+        "method=\"fe\"",
+        "mesh.radial_divisions=4",
+        "mesh.axial_divisions=8",
+    ]
+    .iter()
+    .chain(overrides)
+    .map(|s| s.to_string())
+    .collect();
+    let loaded = scenario::load("rod-punch", &sets).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let start = state.clone();
+    let (outcome, max_error) = common::run_to_end(&loaded, &model, &mut state, |_| {});
+    assert_eq!(outcome, Outcome::Completed);
+    (model, start, state, max_error)
+}
+
+/// The rod's momentum along z (kg m/s).
+fn rod_momentum_z(model: &Model, state: &State) -> f64 {
+    (0..model.points())
+        .map(|i| model.mass[i] * state.v[i].z)
+        .sum()
+}
+
 /// The `rod-punch` projectile, coarse (4 × 8 divisions, 10 µs, FE): the contact impulses slow
 /// the projectile by exactly what the rod gains, so the axial momentum of rod and projectile
 /// is conserved to 1e-10 of the projectile's (the symmetry planes act across the axis only);
 /// the energy the contact takes balances to 1 %; the projectile has slowed and the rod moves.
 #[test]
 fn a_rigid_projectile_conserves_axial_momentum_and_energy() {
-    let sets: Vec<String> = [
-        "method=\"fe\"",
-        "end_time=10e-6",
-        "mesh.radial_divisions=4",
-        "mesh.axial_divisions=8",
-    ]
-    .map(String::from)
-    .to_vec();
-    let loaded = scenario::load("rod-punch", &sets).unwrap();
-    let (model, mut state) = loaded.build().unwrap();
+    let (model, start, end, max_error) = coarse_punch(&["end_time=10e-6"]);
     let projectile = model.conditions.projectiles[0];
-    let momentum = |state: &kcview::solver::State| {
-        let body: f64 = (0..model.points())
-            .map(|i| model.mass[i] * state.v[i].z)
-            .sum();
-        body + projectile.mass * state.projectiles[0].1 * projectile.axis.z
+    let momentum = |s: &State| {
+        rod_momentum_z(&model, s) + projectile.mass * s.projectiles[0].1 * projectile.axis.z
     };
-    let before = momentum(&state);
-    let (outcome, max_error) = common::run_to_end(&loaded, &model, &mut state, |_| {});
-    assert_eq!(outcome, Outcome::Completed);
-    let after = momentum(&state);
+    let (before, after) = (momentum(&start), momentum(&end));
     let scale = projectile.mass * projectile.speed;
     assert!(
         (after - before).abs() < 1e-10 * scale,
         "axial momentum {before:e} → {after:e}"
     );
-    let speed = state.projectiles[0].1;
+    let speed = end.projectiles[0].1;
     assert!(speed < projectile.speed, "speed {speed}");
-    let body: f64 = (0..model.points())
-        .map(|i| model.mass[i] * state.v[i].z)
-        .sum();
-    assert!(body < 0.0, "rod momentum {body:e}");
+    let rod = rod_momentum_z(&model, &end);
+    assert!(rod < 0.0, "rod momentum {rod:e}");
     println!("projectile speed {speed:.2} m/s; energy balance error {max_error:.3e}");
     assert!(max_error < 0.01, "energy balance error {max_error:e}");
 }
@@ -127,22 +138,13 @@ fn a_rigid_projectile_conserves_axial_momentum_and_energy() {
 /// the face's nodes have not moved, and the energy still balances to 1 %.
 #[test]
 fn a_rigid_projectile_leaves_prescribed_components_alone() {
-    let sets: Vec<String> = [
-        "method=\"fe\"",
+    let (model, _, state, max_error) = coarse_punch(&[
         "end_time=2e-6",
-        "mesh.radial_divisions=4",
-        "mesh.axial_divisions=8",
         "condition=[{type=\"symmetry\", axis=\"x\"}, {type=\"symmetry\", axis=\"y\"}, \
          {type=\"fixed\", nodes={plane=\"z\", at=16e-3}}, {type=\"rigid-projectile\", \
          nose=\"ogive\", crh=3.0, radius=3e-3, length=30e-3, mass=0.02, \
          tip=[0.0, 0.0, 16.0001e-3], velocity=[0.0, 0.0, -800.0]}]",
-    ]
-    .map(String::from)
-    .to_vec();
-    let loaded = scenario::load("rod-punch", &sets).unwrap();
-    let (model, mut state) = loaded.build().unwrap();
-    let (outcome, max_error) = common::run_to_end(&loaded, &model, &mut state, |_| {});
-    assert_eq!(outcome, Outcome::Completed);
+    ]);
     let face: Vec<usize> = (0..model.points())
         .filter(|&i| (model.mesh.nodes[i].z - 16e-3).abs() < 1e-9)
         .collect();
