@@ -103,3 +103,50 @@ fn rk_recording_marks_the_particles_with_their_supports() {
     assert!(fields["support_radius"].iter().all(|&a| a > 0.0));
     assert!(fields["rk_neighbours"].iter().all(|&n| n >= 4.0));
 }
+
+/// A coarse `rod-punch` recording holds the projectile's outline and its speed and travel
+/// series, read back equal to the solver's: the speed starts at the striking 800 m/s and only
+/// falls, the travel is the tip's displacement along the axis at the end.
+#[test]
+fn recording_holds_the_projectile() {
+    let overrides = [
+        "end_time=5e-6",
+        "mesh.radial_divisions=4",
+        "mesh.axial_divisions=8",
+        "method=\"fe\"",
+    ]
+    .map(String::from);
+    let loaded = scenario::load("rod-punch", &overrides).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("punch.rrd");
+    let options = RunOptions {
+        threads: 2,
+        output: path.clone(),
+        live: false,
+        progress: false,
+    };
+    let summary = run::run_scenario(&loaded, &options, Arc::new(AtomicBool::new(false))).unwrap();
+    assert_eq!(summary.outcome, Outcome::Completed);
+    let back = record::read_rrd(&path).unwrap();
+    assert!(
+        back.entity_paths.contains("/world/rigid/projectile_0"),
+        "{:?}",
+        back.entity_paths
+    );
+    let speed = &back.scalars["/metrics/projectile_0/speed"];
+    assert_eq!(speed[0].1, 800.0);
+    assert!(speed.windows(2).all(|w| w[1].1 <= w[0].1), "{speed:?}");
+    let (model, mut state) = loaded.build().unwrap();
+    let (outcome, _) = common::run_to_end(&loaded, &model, &mut state, |_| {});
+    assert_eq!(outcome, Outcome::Completed);
+    let travel = back.scalars["/metrics/projectile_0/travel"]
+        .last()
+        .unwrap()
+        .1;
+    let p = &model.conditions.projectiles[0];
+    let expected = (state.projectiles[0].0 - p.tip).dot(&p.axis);
+    assert!(
+        (travel - expected).abs() <= 1e-12 * expected,
+        "travel {travel} against {expected}"
+    );
+}
