@@ -101,11 +101,11 @@ fn fe_completes_the_crush_at_600_m_s() {
 }
 
 /// The goal of the scene: the coupled run converts the distorted region (about 79 % of the
-/// points end as RK) and completes with an energy balance error below 3 %. It takes 118,000
-/// steps, about 8 minutes on 2 cores; run it with
+/// points end as RK) and completes with an energy balance error below 3 %. It takes 116,000
+/// steps, about 7 minutes on 2 cores; run it with
 /// `cargo test --release --test stability -- --ignored`.
 #[test]
-#[ignore = "8 minutes on 2 cores"]
+#[ignore = "7 minutes on 2 cores"]
 fn coupled_converts_the_distorted_region_and_completes() {
     assert_completes("method=\"coupled\"");
 }
