@@ -3,12 +3,9 @@
 
 mod common;
 
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
-
 use kcview::output;
 use kcview::record;
-use kcview::run::{self, Outcome, RunOptions};
+use kcview::run::Outcome;
 use kcview::scenario;
 
 /// A short elastic-bar run with `method`, written, read back and compared with the solver's
@@ -24,13 +21,7 @@ fn round_trip(method: &str) -> std::collections::BTreeMap<String, Vec<f32>> {
     let loaded = scenario::load("elastic-bar", &overrides).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bar.rrd");
-    let options = RunOptions {
-        threads: 2,
-        output: path.clone(),
-        live: false,
-        progress: false,
-    };
-    let summary = run::run_scenario(&loaded, &options, Arc::new(AtomicBool::new(false))).unwrap();
+    let summary = common::record_to(&loaded, &path);
     assert_eq!(summary.outcome, Outcome::Completed);
     // Frames at t = 0, 1, …, 9 µs and the final state at 10 µs.
     assert_eq!(summary.frames, 11);
@@ -119,13 +110,7 @@ fn recording_holds_the_projectile() {
     let loaded = scenario::load("rod-punch", &overrides).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("punch.rrd");
-    let options = RunOptions {
-        threads: 2,
-        output: path.clone(),
-        live: false,
-        progress: false,
-    };
-    let summary = run::run_scenario(&loaded, &options, Arc::new(AtomicBool::new(false))).unwrap();
+    let summary = common::record_to(&loaded, &path);
     assert_eq!(summary.outcome, Outcome::Completed);
     let back = record::read_rrd(&path).unwrap();
     assert!(

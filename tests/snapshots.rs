@@ -7,12 +7,12 @@
 //! Values are printed to 6 significant digits: enough to see a change in the method, not so
 //! many that a harmless change in round-off order shows.
 
+mod common;
+
 use std::fmt::Write;
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 
 use kcview::record::{self, ReadBack};
-use kcview::run::{self, RunOptions};
+use kcview::run;
 use kcview::scenario;
 
 /// Runs `name` with `overrides` to a recording in a fresh folder; returns the summary of the
@@ -22,13 +22,7 @@ fn record(name: &str, overrides: &[&str]) -> String {
     let loaded = scenario::load(name, &overrides).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.rrd");
-    let options = RunOptions {
-        threads: 2,
-        output: path.clone(),
-        live: false,
-        progress: false,
-    };
-    let summary = run::run_scenario(&loaded, &options, Arc::new(AtomicBool::new(false))).unwrap();
+    let summary = common::record_to(&loaded, &path);
     let back = record::read_rrd(&path).unwrap();
     let mut out = summarise(&back);
     writeln!(out, "outcome: {}", run::outcome_text(&summary.outcome)).unwrap();

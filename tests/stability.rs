@@ -2,11 +2,12 @@
 //! the recording up to that point intact; and the `taylor-bar-600` crush (the copper rod at
 //! 600 m/s) completes in fe and in coupled mode with an energy balance error below 3 %.
 
+mod common;
+
 use std::process::Command;
-use std::sync::{atomic::AtomicBool, Arc};
 
 use kcview::record;
-use kcview::run::{self, Outcome, RunOptions};
+use kcview::run::{self, Outcome};
 use kcview::scenario;
 use kcview::solver::Failure;
 
@@ -14,14 +15,7 @@ use kcview::solver::Failure;
 /// `output`.
 fn run(name: &str, sets: &[&str], output: &std::path::Path) -> run::RunSummary {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let loaded = scenario::load(name, &sets).unwrap();
-    let options = RunOptions {
-        threads: 2,
-        output: output.to_path_buf(),
-        live: false,
-        progress: false,
-    };
-    run::run_scenario(&loaded, &options, Arc::new(AtomicBool::new(false))).unwrap()
+    common::record_to(&scenario::load(name, &sets).unwrap(), output)
 }
 
 /// Asserts that a `taylor-bar-600` run completes within the balance tolerance of 3 %.

@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 use kcview::bc::Conditions;
 use kcview::material::{Elastic, Material};
 use kcview::mesh::Mesh;
-use kcview::run::{drive, Event, Outcome, Schedule};
+use kcview::run::{drive, Event, Outcome, RunOptions, RunSummary, Schedule};
 use kcview::scenario::Loaded;
 use kcview::solver::{self, Controls, Model, State};
 use kcview::{Mat3, Vec3};
@@ -209,4 +209,20 @@ pub fn run_to_end(
         },
     );
     (outcome, error)
+}
+
+/// Runs a loaded scenario on 2 threads, recording to `path`, as `kcview scenario` does.
+pub fn record_to(loaded: &Loaded, path: &std::path::Path) -> RunSummary {
+    let options = RunOptions {
+        threads: 2,
+        output: path.to_path_buf(),
+        live: false,
+        progress: false,
+    };
+    kcview::run::run_scenario(
+        loaded,
+        &options,
+        std::sync::Arc::new(AtomicBool::new(false)),
+    )
+    .unwrap()
 }
