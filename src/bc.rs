@@ -103,7 +103,7 @@ pub struct RigidProjectile {
     pub radius: f64,
     /// Length from the tip to the rear face (m), at least the nose length.
     pub length: f64,
-    /// The mass of the modelled part (m; a quarter model carries a quarter of it) (kg).
+    /// Mass of the modelled part (kg): a quarter model carries a quarter of it.
     pub mass: f64,
     /// Unit axis, pointing from the rear to the tip: the direction it moves in.
     pub axis: Vec3,
