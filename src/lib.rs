@@ -26,6 +26,7 @@ pub mod material;
 pub mod material_point;
 pub mod mesh;
 pub mod nodal_integration;
+pub mod rebase;
 pub mod record;
 pub mod rk;
 pub mod run;

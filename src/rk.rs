@@ -165,8 +165,22 @@ pub fn supports_of(
     c: f64,
     symmetry: &Symmetry,
 ) -> Result<Vec<Support>, IllConditioned> {
+    supports_at(mesh, &mesh.nodes, c, symmetry, &mesh.node_elements())
+}
+
+/// [`supports_of`] with the mesh's nodes at `positions`: the supports of the current spacing,
+/// from the edges of the elements as they are now (`adjacent`: the mesh's
+/// [`crate::mesh::Mesh::node_elements`]). An element that has inverted still has edges, so
+/// this holds wherever the nodes have not met.
+pub fn supports_at(
+    mesh: &crate::mesh::Mesh,
+    positions: &[Vec3],
+    c: f64,
+    symmetry: &Symmetry,
+    adjacent: &[Vec<(usize, usize)>],
+) -> Result<Vec<Support>, IllConditioned> {
     use crate::mesh::HEX_CORNERS;
-    mesh.node_elements()
+    adjacent
         .iter()
         .enumerate()
         .map(|(j, adjacent)| {
@@ -177,7 +191,7 @@ pub fn supports_of(
                         .filter(|&i| HEX_CORNERS[a][i] != HEX_CORNERS[b][i])
                         .count();
                     if differing == 1 {
-                        let edge = mesh.nodes[mesh.hexes[e][b]] - mesh.nodes[j];
+                        let edge = positions[mesh.hexes[e][b]] - positions[j];
                         tensor += edge * edge.transpose();
                     }
                 }
@@ -185,7 +199,7 @@ pub fn supports_of(
             let mut tensor = tensor * (c * c / adjacent.len().max(1) as f64);
             Symmetry::average(symmetry.planes_of(j), &mut tensor);
             Support::from_tensor(tensor).ok_or(IllConditioned {
-                point: mesh.nodes[j],
+                point: positions[j],
                 neighbours: 0,
                 condition: f64::INFINITY,
             })
@@ -458,6 +472,11 @@ impl<'a> Neighbours<'a> {
                 (j as usize, image)
             }
         }
+    }
+
+    /// The position and the support of a candidate (a node, or a mirror image of one).
+    pub fn candidate(&self, candidate: usize) -> (Vec3, &Support) {
+        (self.positions[candidate], &self.support[candidate])
     }
 
     /// Fills `out` with the nodes J whose support covers `x`, in increasing order.

@@ -292,9 +292,9 @@ impl Loaded {
     fn with_method(&self, model: Model) -> Result<Model, BuildError> {
         let s = &self.scenario;
         let c = s.solver.rk_support;
-        match s.method {
-            Method::Fe => Ok(model),
-            Method::Rk => model.into_rk(c).map_err(|e| self.rk_error(e)),
+        let mut model = match s.method {
+            Method::Fe => return Ok(model),
+            Method::Rk => model.into_rk(c).map_err(|e| self.rk_error(e))?,
             Method::Coupled => {
                 let triggers = s.trigger.iter().map(TriggerSection::trigger).collect();
                 let zone = crate::coupling::Zone {
@@ -303,9 +303,13 @@ impl Loaded {
                 };
                 model
                     .into_converting(c, triggers, zone)
-                    .map_err(|e| self.rk_error(e))
+                    .map_err(|e| self.rk_error(e))?
             }
+        };
+        if let Some(rk) = &mut model.rk {
+            rk.rebase_strain = s.solver.rebase.then_some(s.solver.rebase_strain);
         }
+        Ok(model)
     }
 
     /// The conditions and loads on `mesh`, and the initial velocity of every node. A

@@ -198,6 +198,13 @@ pub struct SolverSection {
     /// Normalized RK support c: a kernel reaches c times the local nodal spacing along each
     /// axis (default [`crate::rk::DEFAULT_SUPPORT`]); used by RK points.
     pub rk_support: f64,
+    /// Whether fully converted points are re-based on the current configuration when their
+    /// deformation since the last basis passes `rebase_strain` (default false until the scene
+    /// comparisons are measured; [`crate::rebase`]).
+    pub rebase: bool,
+    /// The logarithmic principal stretch since the last basis that re-bases a fully
+    /// converted point (default [`crate::rebase::DEFAULT_STRAIN`]).
+    pub rebase_strain: f64,
 }
 
 impl Default for SolverSection {
@@ -209,6 +216,8 @@ impl Default for SolverSection {
             bulk_viscosity_quadratic: c.bulk_quadratic,
             stabilization: c.stabilization,
             rk_support: crate::rk::DEFAULT_SUPPORT,
+            rebase: false,
+            rebase_strain: crate::rebase::DEFAULT_STRAIN,
         }
     }
 }

@@ -145,6 +145,15 @@ fn solver(sv: &SolverSection, file: &str) -> Result<(), ScenarioError> {
             ),
         );
     }
+    if !(sv.rebase_strain.is_finite() && sv.rebase_strain > 0.0) {
+        return bad(
+            "solver.rebase_strain",
+            format!(
+                "must be a positive logarithmic stretch (switch re-basing off with solver.rebase = false), got {}",
+                sv.rebase_strain
+            ),
+        );
+    }
     Ok(())
 }
 

@@ -26,7 +26,8 @@ const VISIBILITY: f64 = 0.75;
 pub(super) fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> {
     let converted = fire_triggers(model, state);
     let broken = break_links(model, state);
-    if converted.is_empty() && broken.is_empty() {
+    let due = super::rebase::due(model, state);
+    if converted.is_empty() && broken.is_empty() && due.is_empty() {
         return Ok(false);
     }
     let adjacent = model.mesh.node_elements();
@@ -34,6 +35,22 @@ pub(super) fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> 
     points.extend(&broken);
     points.sort_unstable();
     points.dedup();
+    // A re-based point whose rows must change (a link it used broke) is re-based again, with
+    // its links as they are now; its rows never return to the reference configuration.
+    let mut rebased = vec![false; model.points()];
+    if let Some(stencils) = &state.approximation.stencils {
+        for &i in points.iter().chain(&broken) {
+            rebased[i] = stencils.basis(i).is_some();
+        }
+    }
+    for &i in &due {
+        rebased[i] = true;
+    }
+    let eroded = |i: usize| state.fracture.as_ref().is_some_and(|f| f.eroded[i]);
+    let rebase: Vec<usize> = (0..model.points())
+        .filter(|&i| rebased[i] && !eroded(i))
+        .collect();
+    points.retain(|&i| !rebased[i] || eroded(i));
     // The octants whose rows stay: those of elements none of whose nodes changed R, at points
     // whose links did not change.
     let mut changed_element = vec![false; model.mesh.hexes.len()];
@@ -53,24 +70,31 @@ pub(super) fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> 
         .copied()
         .filter(|&k| coupling[k] > 0.0)
         .chain(converted)
+        .filter(|&k| !rebased[k] || eroded(k))
         .collect();
     nodes.sort_unstable();
     nodes.dedup();
+    if !rebase.is_empty() {
+        super::rebase::rebase(model, state, &rebase, &adjacent)?;
+    }
     let time = state.clock.time;
+    let coupling = &state.conversion.coupling;
     let approximation = &mut state.approximation;
-    approximation
-        .stencils
-        .get_or_insert_with(|| LiveStencils::new(model))
-        .update(
-            model,
-            coupling,
-            state.fracture.as_ref(),
-            &points,
-            &nodes,
-            &adjacent,
-            Some(&unchanged),
-        )
-        .map_err(|error| Failure::RkSupport { time, error })?;
+    if !points.is_empty() || !nodes.is_empty() {
+        approximation
+            .stencils
+            .get_or_insert_with(|| LiveStencils::new(model))
+            .update(
+                model,
+                coupling,
+                state.fracture.as_ref(),
+                &points,
+                &nodes,
+                &adjacent,
+                Some(&unchanged),
+            )
+            .map_err(|error| Failure::RkSupport { time, error })?;
+    }
     if approximation.coefficients.is_none() && coupling.iter().any(|&r| r > 0.0) {
         approximation.coefficients = Some(Coefficients::new(model));
     }

@@ -41,6 +41,8 @@ struct PointUpdate<'a> {
     v: &'a [Vec3],
     dt: f64,
     failed: Option<&'a [bool]>,
+    /// The points' bases, once some point has been re-based ([`crate::rebase`]).
+    bases: Option<&'a [Option<crate::rebase::Basis>]>,
 }
 
 /// What the sub-cells of a point need from its stress update over a step.
@@ -74,6 +76,11 @@ fn update_points(model: &Model, state: &mut State, dt: f64) {
         v,
         dt,
         failed: state.fracture.as_ref().map(|l| &l.failed[..]),
+        bases: state
+            .approximation
+            .stencils
+            .as_ref()
+            .and_then(|s| s.bases.as_deref()),
     };
     let points = &mut state.points;
     let mut subcell_slices = split_by_offsets(&mut points.subcell_tensor, &ni.subcell_offsets);
@@ -128,7 +135,12 @@ impl PointUpdate<'_> {
             Symmetry::average(planes, &mut f_dot);
         }
         let det = f.determinant();
-        work.def_grad = f;
+        // A re-based point's stencil measures F since its reset: its F is F_r F_reset.
+        let total = match self.bases.and_then(|b| b[i].as_ref()) {
+            Some(basis) => f * basis.def_grad,
+            None => f,
+        };
+        work.def_grad = total;
         work.inverted = None;
         let (true, Some(f_inv)) = (is_positive(det), f.try_inverse()) else {
             work.inverted = Some(("point", det));
@@ -142,7 +154,7 @@ impl PointUpdate<'_> {
                 i,
                 material,
                 failed,
-                (f, f_dot, f_inv, det),
+                (f, f_dot, f_inv, total),
                 work,
                 sigma,
                 history,
@@ -190,7 +202,7 @@ impl PointUpdate<'_> {
         i: usize,
         material: &Material,
         failed: bool,
-        (f, f_dot, f_inv, det): (Mat3, Mat3, Mat3, f64),
+        (f, f_dot, f_inv, total): (Mat3, Mat3, Mat3, Mat3),
         work: &mut PointWork,
         sigma: &mut Mat3,
         history: &mut [f64],
@@ -221,9 +233,9 @@ impl PointUpdate<'_> {
         let trace_d = d.trace();
         work.trace_d = trace_d;
         if trace_d < 0.0 {
-            let rho = material.density() / det;
+            let rho = material.density() / total.determinant();
             let c = (material.wave_modulus(history) / rho).sqrt();
-            let length = self.model.point_length[i] * smallest_stretch(&f);
+            let length = self.model.point_length[i] * smallest_stretch(&total);
             q = rho * length * (c_q * length * trace_d * trace_d - c_l * c * trace_d);
         }
         // The force at tⁿ carried the previous q, the force at tⁿ⁺¹ carries this one.

@@ -34,6 +34,7 @@ mod evolve;
 mod failure;
 pub mod forces;
 mod model;
+mod rebase;
 mod state;
 mod stencils;
 mod step;
@@ -45,7 +46,7 @@ pub use forces::compute_forces;
 pub use model::{Controls, Model, RkSpace};
 pub use state::{
     Approximation, Clock, Coefficients, ContactOutputs, Conversion, ConversionState,
-    MaterialPoints, Motion, PointWork, SolveIterations, State, Works,
+    MaterialPoints, Motion, PointWork, Rebasing, SolveIterations, State, Works,
 };
 pub use stencils::{LiveStencils, RkMap};
 pub use step::step;

@@ -95,6 +95,9 @@ pub struct RkSpace {
     pub triggers: Vec<crate::coupling::Trigger>,
     /// The zone a trigger converts.
     pub zone: crate::coupling::Zone,
+    /// The logarithmic stretch since its last basis past which a fully converted point is
+    /// re-based on the current configuration (None: never; [`crate::rebase`]).
+    pub rebase_strain: Option<f64>,
 }
 
 impl Model {
@@ -248,6 +251,7 @@ impl Model {
             coupling,
             triggers: Vec::new(),
             zone: crate::coupling::Zone::default(),
+            rebase_strain: None,
         });
         Ok(self)
     }

@@ -101,6 +101,21 @@ pub struct ConversionState {
     pub fired: Vec<bool>,
     /// Every conversion so far, in order.
     pub events: Vec<Conversion>,
+    /// Every step that re-based points, in order ([`crate::rebase`]).
+    pub rebasings: Vec<Rebasing>,
+}
+
+/// A step that gave points a new basis on the current configuration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rebasing {
+    /// Simulated time (s).
+    pub time: f64,
+    /// The points re-based.
+    pub points: usize,
+    /// Iterations of the integration-constraint correction.
+    pub iterations: usize,
+    /// Its largest residual, relative to the largest target.
+    pub residual: f64,
 }
 
 /// A trigger that fired: the conversion of a point.
@@ -278,6 +293,7 @@ impl State {
                     .map_or_else(|| vec![0.0; n], |rk| rk.coupling.clone()),
                 fired: vec![false; n],
                 events: Vec::new(),
+                rebasings: Vec::new(),
             },
             approximation: Approximation::default(),
             fracture: model
@@ -373,6 +389,15 @@ impl State {
         }
         c.iterations.velocity = rk.map.solve(&self.motion.v, &mut c.v).map_err(failed)?;
         Ok(())
+    }
+
+    /// Re-bases the fully converted points `points` (sorted) on the current configuration
+    /// now, as a step does when their deformation passes the tolerance
+    /// ([`crate::rebase`]), and solves for the RK coefficients afresh.
+    pub fn rebase(&mut self, model: &Model, points: &[usize]) -> Result<(), Failure> {
+        let adjacent = model.mesh.node_elements();
+        super::rebase::rebase(model, self, points, &adjacent)?;
+        self.sync_coefficients(model)
     }
 
     /// The history values of point i.

@@ -5,7 +5,9 @@
 use super::Model;
 use crate::fracture::FractureState;
 use crate::nodal_integration::{ImageStencils, NodalIntegration};
+use crate::rebase::Basis;
 use crate::transform::NodalMap;
+use crate::Mat3;
 
 /// The stencils of a state whose coupling field or links differ from the model's FE ones,
 /// and the map u = Λ d once some point has R > 0.
@@ -15,6 +17,9 @@ pub struct LiveStencils {
     pub integration: NodalIntegration,
     /// Λ, once some point has R > 0.
     pub rk: Option<RkMap>,
+    /// The basis of every point, once some point has been re-based (None: the reference
+    /// configuration's).
+    pub bases: Option<Vec<Option<Basis>>>,
 }
 
 /// The map between RK coefficients and nodal values.
@@ -56,7 +61,19 @@ impl LiveStencils {
         LiveStencils {
             integration: model.integration.clone(),
             rk: None,
+            bases: None,
         }
+    }
+
+    /// Point i's basis, if it has been re-based.
+    pub fn basis(&self, i: usize) -> Option<&Basis> {
+        self.bases.as_ref().and_then(|b| b[i].as_ref())
+    }
+
+    /// The deformation gradient point i's stencil measures, of the point's F: F F_reset⁻¹
+    /// since its last reset, F itself while it has none.
+    pub fn relative(&self, i: usize, f: &Mat3) -> Mat3 {
+        self.basis(i).map_or(*f, |b| f * b.inverse)
     }
 
     /// Rebuilds the stencils of the points `points` for the coupling field `coupling` and the
@@ -184,6 +201,10 @@ impl LiveStencils {
     /// Memory held (bytes).
     pub(super) fn bytes(&self) -> usize {
         self.integration.bytes()
+            + self
+                .bases
+                .as_ref()
+                .map_or(0, |b| std::mem::size_of_val(&b[..]))
             + self.rk.as_ref().map_or(0, |rk| {
                 rk.lambda_rows
                     .iter()

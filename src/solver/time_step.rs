@@ -140,14 +140,24 @@ fn point_step(model: &Model, state: &State) -> (f64, usize) {
                 return (f64::INFINITY, i);
             }
             let f = work.def_grad;
-            let stretch = match model.rk.as_ref() {
-                Some(rk) => support_stretch(&f, &rk.support[i]),
-                None => smallest_stretch(&f),
+            let basis = state
+                .approximation
+                .stencils
+                .as_ref()
+                .and_then(|s| s.basis(i));
+            let length = match (basis, model.rk.as_ref()) {
+                // A re-based point: the spacing of its neighbours at the reset (its support's
+                // thinnest semi-axis over c), stretched since.
+                (Some(b), Some(rk)) => {
+                    b.support.thinnest / rk.normalized_support
+                        * support_stretch(&(f * b.inverse), &b.support)
+                }
+                (None, Some(rk)) => model.point_length[i] * support_stretch(&f, &rk.support[i]),
+                (_, None) => model.point_length[i] * smallest_stretch(&f),
             };
             let m = model.material_of(i);
             let modulus = m.wave_modulus(state.history_of(model, i));
             let c = (modulus / m.density() * f.determinant().max(0.0)).sqrt();
-            let length = model.point_length[i] * stretch;
             (
                 RK_TIME_STEP_FACTOR * wave_step(model, length, c, work.trace_d),
                 i,

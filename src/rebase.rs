@@ -1,0 +1,499 @@
+//! Re-based RK points: stencils built on the current configuration, so that a fully converted
+//! point (R = 1) follows the material instead of the reference mesh (`docs/method.md#rebasing`).
+//!
+//! A point whose deformation since its last basis passes a tolerance gets, at that step:
+//!
+//! - kernels centred on its neighbours' current positions, with the supports of the current
+//!   nodal spacing ([`crate::rk::supports_at`]), its neighbours found afresh among them in a
+//!   fixed order ([`crate::rk::Neighbours`]);
+//! - a point stencil of direct RK derivatives at its current position, g_IJ = ∇φ_J(x_I),
+//!   corrected so that the integration constraint holds ([`correct`]);
+//! - sub-cells that are stress points: slot k of the point (one per adjacent element, as
+//!   before) samples ∇φ_J at x_k = x_I + ½ (x̄_e − x_I), x̄_e the current centroid of the
+//!   element; the sub-cell stabilization acts on the difference of the rates there and at the
+//!   point, as it did on the octants' (the stress points of Dyka, Randles & Ingel, IJNME 40
+//!   (1997) 2325–2341, with the sub-domain stabilization of Puso et al. 2008). The element
+//!   only says in which direction the body lies from the point; no octant is integrated, so
+//!   an element that tangles cannot invert a sub-cell;
+//! - the volume it has now, v = J V (J the point's det F since its last basis).
+//!
+//! The stencils act on the same vector as every other point's: RK coefficients, which at a
+//! re-based node are its nodal values (its row of Λ becomes the identity). The deformation
+//! gradient the stencil measures is then the one since the reset, F_r, and the point's F is
+//! F_r F_reset. Stresses, history and the sub-cell stresses stay where they are.
+//!
+//! # The integration constraint
+//!
+//! Direct nodal derivatives fail the Galerkin patch test (Chen, Wu, Yoon & You, IJNME 50
+//! (2001) 435–466). The variationally consistent correction of Chen, Hillman & Rüter (IJNME 95
+//! (2013) 387–418) adds to the test-function gradients what makes Σ_I v_I g_IJ equal the
+//! boundary term; here it is added to the stencil itself, in a form that keeps linear
+//! consistency at every point:
+//!
+//! g_IJ = ∇φ_J(x_I) + w_IJ (ξ_J − ℓ_I[ξ](x_J)),
+//!
+//! w_IJ the kernel weight, ℓ_I[ξ] the linear function fitted to ξ by weighted least squares
+//! over the point's neighbours. The correction is orthogonal to every linear field at every
+//! point (the patch test still holds) and the ξ_J solve one sparse symmetric system,
+//! Σ_I v_I w_IJ (ξ_J − ℓ_I[ξ](x_J)) = b_J − Σ_I v_I ∇φ_J(x_I), by conjugate gradients. The
+//! target b_J needs no surface: a re-basing keeps the nodal forces of every uniform stress as
+//! the previous stencils gave them (`crate::solver`'s re-basing phase computes it). Where the
+//! previous stencils passed the Galerkin patch test (reference SCNI on a homogeneous
+//! deformation), the new ones do.
+
+use std::collections::BTreeMap;
+
+use rayon::prelude::*;
+
+use crate::rk::{kernel, IllConditioned, Neighbours};
+use crate::{Mat3, Vec3};
+
+/// A stencil column: a node and the image of it it stands for (0: the node itself,
+/// [`crate::symmetry`]).
+pub type Column = (usize, u8);
+
+/// Default tolerance on the logarithmic principal stretch since a point's last basis
+/// (`solver.rebase_strain`; not yet chosen by measurement, `docs/decisions.md#rebasing`).
+pub const DEFAULT_STRAIN: f64 = 0.4;
+
+/// The basis of a re-based point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Basis {
+    /// The point's deformation gradient at its last reset, F_reset.
+    pub def_grad: Mat3,
+    /// Its inverse.
+    pub inverse: Mat3,
+    /// The point's kernel support at its last reset (the current spacing then).
+    pub support: crate::rk::Support,
+    /// Resets so far.
+    pub resets: u32,
+}
+
+/// The largest logarithmic principal stretch of `f`, max(ln λ_max, −ln λ_min): the strain
+/// measure that starts a reset.
+pub fn log_stretch(f: &Mat3) -> f64 {
+    let (low, high) = crate::material::symmetric_extremes(&(f.transpose() * f));
+    if low.is_nan() || low <= 0.0 {
+        return f64::INFINITY;
+    }
+    (0.5 * high.ln()).max(-0.5 * low.ln())
+}
+
+/// A point's stencils on the current configuration, before the correction.
+#[derive(Clone, Debug)]
+pub struct Rebuilt {
+    /// The point.
+    pub point: usize,
+    /// Its volume now (m³).
+    pub volume: f64,
+    /// The basis scale of its kernels (its support's reach).
+    scale: Vec3,
+    /// The point's entries: column, ∇φ at the point, kernel weight, the column's position.
+    entries: Vec<(Column, Vec3, f64, Vec3)>,
+    /// Its sub-cells' rows (empty for a dead slot).
+    pub cells: Vec<Vec<(Column, Vec3)>>,
+}
+
+impl Rebuilt {
+    /// The point's stencil row.
+    pub fn point_row(&self) -> impl Iterator<Item = (Column, Vec3)> + '_ {
+        self.entries.iter().map(|&(c, g, _, _)| (c, g))
+    }
+}
+
+/// The stencils of the point at `x` with volume `volume` (its basis scale `scale`) on the
+/// current configuration `neighbours`: the point's direct RK gradients, and at each sample
+/// (`None`: a dead slot) the gradients there; `keep` says which nodes the point is linked to.
+/// A sample whose moment matrix cannot be inverted gets the point's gradients (its slot
+/// stabilizes nothing); the point's own is an error.
+pub fn rebuild(
+    neighbours: &Neighbours,
+    point: usize,
+    (x, volume, scale): (Vec3, f64, Vec3),
+    samples: &[Option<Vec3>],
+    keep: impl Fn(usize) -> bool,
+) -> Result<Rebuilt, IllConditioned> {
+    let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+    let keep = |c: usize| keep(neighbours.source(c).0);
+    neighbours.shape_functions(x, scale, keep, &mut near, &mut phi, &mut grad)?;
+    let entries: Vec<(Column, Vec3, f64, Vec3)> = near
+        .iter()
+        .zip(&grad)
+        .map(|(&c, &g)| {
+            let (position, support) = neighbours.candidate(c);
+            (
+                neighbours.source(c),
+                g,
+                kernel(x - position, support).0,
+                position,
+            )
+        })
+        .filter(|&(_, _, w, _)| w > 0.0)
+        .collect();
+    let own: Vec<(Column, Vec3)> = entries.iter().map(|&(c, g, _, _)| (c, g)).collect();
+    let cells = samples
+        .iter()
+        .map(|sample| {
+            let Some(at) = *sample else {
+                return Vec::new();
+            };
+            match neighbours.shape_functions(at, scale, keep, &mut near, &mut phi, &mut grad) {
+                Ok(()) => near
+                    .iter()
+                    .zip(&grad)
+                    .filter(|(_, g)| **g != Vec3::zeros())
+                    .map(|(&c, &g)| (neighbours.source(c), g))
+                    .collect(),
+                Err(_) => own.clone(),
+            }
+        })
+        .collect();
+    Ok(Rebuilt {
+        point,
+        volume,
+        scale,
+        entries,
+        cells,
+    })
+}
+
+/// What the correction of one point needs: its columns (indices into the solve's unknowns),
+/// weights, scaled basis vectors and the inverse of its weighted moment matrix.
+struct Fit {
+    columns: Vec<usize>,
+    weights: Vec<f64>,
+    basis: Vec<nalgebra::Vector4<f64>>,
+    inverse: nalgebra::Matrix4<f64>,
+    volume: f64,
+}
+
+impl Fit {
+    /// The residual of ξ after the weighted linear fit, w_c (ξ_c − ℓ(x_c)), per entry.
+    fn residual(&self, xi: &[Vec3]) -> Vec<Vec3> {
+        let mut moments = nalgebra::Matrix4x3::<f64>::zeros();
+        for ((&c, &w), h) in self.columns.iter().zip(&self.weights).zip(&self.basis) {
+            moments += w * h * xi[c].transpose();
+        }
+        let a = self.inverse * moments;
+        self.columns
+            .iter()
+            .zip(&self.weights)
+            .zip(&self.basis)
+            .map(|((&c, &w), h)| w * (xi[c] - a.transpose() * h))
+            .collect()
+    }
+}
+
+/// How the correction's solve went.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Correction {
+    /// Conjugate-gradient iterations.
+    pub iterations: usize,
+    /// The integration constraint's largest residual after the solve, relative to the
+    /// largest target entry.
+    pub residual: f64,
+}
+
+/// Corrects the point stencils of `rebuilt` so that Σ_I v_I g_IJ = b_J for every column
+/// (`target`: b, missing columns 0), keeping linear consistency (see the module docs). The
+/// part of the constraint no correction can reach (a linear field over a cluster of points,
+/// present only where the old stencils were not linearly consistent in the current
+/// positions) is left as it is. Deterministic for any number of threads.
+pub fn correct(
+    rebuilt: &mut [Rebuilt],
+    target: &BTreeMap<Column, Vec3>,
+    neighbours: &Neighbours,
+    reach: f64,
+    keep: impl Fn(usize, usize) -> bool + Sync,
+) -> Correction {
+    reach_target(rebuilt, target, neighbours, reach, keep);
+    let mut index: BTreeMap<Column, usize> = BTreeMap::new();
+    for r in rebuilt.iter() {
+        for &(c, _, _, _) in &r.entries {
+            let next = index.len();
+            index.entry(c).or_insert(next);
+        }
+    }
+    let n = index.len();
+    if n == 0 {
+        return Correction::default();
+    }
+    let mut positions = vec![Vec3::zeros(); n];
+    for r in rebuilt.iter() {
+        for &(c, _, _, y) in &r.entries {
+            positions[index[&c]] = y;
+        }
+    }
+    let fits: Vec<Option<Fit>> = rebuilt
+        .par_iter()
+        .map(|r| {
+            let x = r
+                .entries
+                .iter()
+                .find(|e| e.0 == (r.point, 0))
+                .map(|e| e.3)?;
+            let basis: Vec<nalgebra::Vector4<f64>> = r
+                .entries
+                .iter()
+                .map(|&(_, _, _, y)| {
+                    let d = y - x;
+                    nalgebra::Vector4::new(1.0, d.x / r.scale.x, d.y / r.scale.y, d.z / r.scale.z)
+                })
+                .collect();
+            let mut m = nalgebra::Matrix4::zeros();
+            for (e, h) in r.entries.iter().zip(&basis) {
+                m += e.2 * h * h.transpose();
+            }
+            Some(Fit {
+                columns: r.entries.iter().map(|e| index[&e.0]).collect(),
+                weights: r.entries.iter().map(|e| e.2).collect(),
+                basis,
+                inverse: m.try_inverse()?,
+                volume: r.volume,
+            })
+        })
+        .collect();
+    let apply = |xi: &[Vec3]| -> Vec<Vec3> {
+        let parts: Vec<Vec<Vec3>> = fits
+            .par_iter()
+            .map(|fit| fit.as_ref().map_or_else(Vec::new, |f| f.residual(xi)))
+            .collect();
+        let mut out = vec![Vec3::zeros(); n];
+        for (fit, part) in fits.iter().zip(&parts) {
+            if let Some(f) = fit {
+                for (&c, p) in f.columns.iter().zip(part) {
+                    out[c] += f.volume * p;
+                }
+            }
+        }
+        out
+    };
+    // The right-hand side b − Σ_I v_I ∇φ(x_I).
+    let mut rhs = vec![Vec3::zeros(); n];
+    for (c, &k) in &index {
+        rhs[k] = target.get(c).copied().unwrap_or_else(Vec3::zeros);
+    }
+    for r in rebuilt.iter() {
+        for &(c, g, _, _) in &r.entries {
+            rhs[index[&c]] -= r.volume * g;
+        }
+    }
+    let scale = target
+        .values()
+        .chain(rhs.iter())
+        .map(|b| b.amax())
+        .fold(0.0, f64::max);
+    let full = rhs.clone();
+    remove_linear_part(&fits, &positions, &mut rhs);
+    let mut diagonal = vec![0.0; n];
+    for f in fits.iter().flatten() {
+        for ((&c, &w), h) in f.columns.iter().zip(&f.weights).zip(&f.basis) {
+            diagonal[c] += f.volume * w * (1.0 - w * h.dot(&(f.inverse * h)));
+        }
+    }
+    let (xi, iterations) = conjugate_gradients(apply, &rhs, &diagonal, scale);
+    let residual = {
+        let k = apply(&xi);
+        let worst = k
+            .iter()
+            .zip(&full)
+            .map(|(a, b)| (a - b).amax())
+            .fold(0.0, f64::max);
+        if scale > 0.0 {
+            worst / scale
+        } else {
+            0.0
+        }
+    };
+    for (r, fit) in rebuilt.iter_mut().zip(&fits) {
+        if let Some(f) = fit {
+            for (e, d) in r.entries.iter_mut().zip(f.residual(&xi)) {
+                e.1 += d;
+            }
+        }
+    }
+    Correction {
+        iterations,
+        residual,
+    }
+}
+
+/// Adds to the points of `rebuilt` the target's columns that no point's kernels reach (the
+/// previous stencils were smoothed over nodal domains, whose faces see kernels up to half an
+/// element beyond the point, and coupled ones the corners of its elements): a column J whose
+/// support, enlarged `reach` times, covers the point joins its entries with no gradient and
+/// the weight φ(z / reach), so the correction can put the target's force on it.
+fn reach_target(
+    rebuilt: &mut [Rebuilt],
+    target: &BTreeMap<Column, Vec3>,
+    neighbours: &Neighbours,
+    reach: f64,
+    keep: impl Fn(usize, usize) -> bool + Sync,
+) {
+    let largest = target.values().map(|b| b.amax()).fold(0.0, f64::max);
+    let mut reached = std::collections::BTreeSet::new();
+    for r in rebuilt.iter() {
+        reached.extend(r.entries.iter().map(|e| e.0));
+    }
+    let unreached: std::collections::BTreeSet<Column> = target
+        .iter()
+        .filter(|(c, b)| !reached.contains(*c) && b.amax() > 1e-14 * largest)
+        .map(|(c, _)| *c)
+        .collect();
+    if unreached.is_empty() {
+        return;
+    }
+    rebuilt.par_iter_mut().for_each(|r| {
+        let Some(x) = r.entries.iter().find(|e| e.0 == (r.point, 0)).map(|e| e.3) else {
+            return;
+        };
+        let half = r.scale * (reach - 1.0) * 2.0;
+        let mut candidates = Vec::new();
+        neighbours.near_box(
+            x - half,
+            x + half,
+            |c| keep(r.point, neighbours.source(c).0),
+            &mut candidates,
+        );
+        for c in candidates {
+            let column = neighbours.source(c);
+            if !unreached.contains(&column) {
+                continue;
+            }
+            let (position, support) = neighbours.candidate(c);
+            let w = crate::rk::cubic_spline(support.z(x - position) / reach).0;
+            if w > 0.0 {
+                r.entries.push((column, Vec3::zeros(), w, position));
+            }
+        }
+    });
+}
+
+/// Removes from `rhs` its part along the linear fields of each cluster of columns joined by
+/// the fits (the null space of the correction's operator): what no correction can reach.
+fn remove_linear_part(fits: &[Option<Fit>], positions: &[Vec3], rhs: &mut [Vec3]) {
+    let n = rhs.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(parent: &mut [usize], mut c: usize) -> usize {
+        while parent[c] != c {
+            parent[c] = parent[parent[c]];
+            c = parent[c];
+        }
+        c
+    }
+    for f in fits.iter().flatten() {
+        let first = root(&mut parent, f.columns[0]);
+        for &c in &f.columns[1..] {
+            let r = root(&mut parent, c);
+            if r != first {
+                parent[r.max(first)] = r.min(first);
+            }
+        }
+    }
+    let mut clusters: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+    for c in 0..n {
+        let r = root(&mut parent, c);
+        clusters.entry(r).or_default().push(c);
+    }
+    for columns in clusters.values() {
+        let centre = columns.iter().map(|&c| positions[c]).sum::<Vec3>() / columns.len() as f64;
+        let extent = columns
+            .iter()
+            .map(|&c| (positions[c] - centre).amax())
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE);
+        // Modified Gram–Schmidt on 1, x, y, z over the cluster.
+        let mut basis: Vec<Vec<f64>> = Vec::with_capacity(4);
+        for k in 0..4 {
+            let mut v: Vec<f64> = columns
+                .iter()
+                .map(|&c| {
+                    if k == 0 {
+                        1.0
+                    } else {
+                        (positions[c][k - 1] - centre[k - 1]) / extent
+                    }
+                })
+                .collect();
+            for b in &basis {
+                let dot: f64 = v.iter().zip(b).map(|(a, b)| a * b).sum();
+                v.iter_mut().zip(b).for_each(|(a, b)| *a -= dot * b);
+            }
+            let norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+            if norm > 1e-8 * (columns.len() as f64).sqrt() {
+                v.iter_mut().for_each(|a| *a /= norm);
+                basis.push(v);
+            }
+        }
+        for b in &basis {
+            let dot: Vec3 = columns.iter().zip(b).map(|(&c, &w)| rhs[c] * w).sum();
+            for (&c, &w) in columns.iter().zip(b) {
+                rhs[c] -= dot * w;
+            }
+        }
+    }
+}
+
+/// Jacobi-preconditioned conjugate gradients for the symmetric positive semi-definite
+/// operator `apply`, the three components at once with their own scalars, from zero, to
+/// ‖r‖∞ ≤ 1e-13 `scale`. Where the right-hand side keeps a part the operator cannot reach
+/// (a null space wider than the linear fields that were removed, as where few re-based points
+/// share few columns), the residual stops falling and the iterates would grow without bound:
+/// the solve returns the iterate of least residual once 25 iterations have not lowered it,
+/// or after 2,000. Returns the solution and the iterations.
+fn conjugate_gradients(
+    apply: impl Fn(&[Vec3]) -> Vec<Vec3>,
+    rhs: &[Vec3],
+    diagonal: &[f64],
+    scale: f64,
+) -> (Vec<Vec3>, usize) {
+    const LIMIT: usize = 2000;
+    const PATIENCE: usize = 25;
+    let n = rhs.len();
+    let tolerance = 1e-13 * scale;
+    let inverse: Vec<f64> = diagonal
+        .iter()
+        .map(|&d| if d > 0.0 { 1.0 / d } else { 0.0 })
+        .collect();
+    let dot = |a: &[Vec3], b: &[Vec3]| -> Vec3 {
+        a.iter()
+            .zip(b)
+            .fold(Vec3::zeros(), |s, (a, b)| s + a.component_mul(b))
+    };
+    let precondition =
+        |r: &[Vec3]| -> Vec<Vec3> { r.iter().zip(&inverse).map(|(r, d)| r * *d).collect() };
+    let largest = |r: &[Vec3]| r.iter().map(|v| v.amax()).fold(0.0, f64::max);
+    let mut x = vec![Vec3::zeros(); n];
+    let mut r = rhs.to_vec();
+    let mut best = (largest(&r), x.clone(), 0);
+    let mut z = precondition(&r);
+    let mut p = z.clone();
+    let mut rz = dot(&r, &z);
+    for iteration in 0..LIMIT {
+        let norm = largest(&r);
+        if norm < best.0 {
+            best = (norm, x.clone(), iteration);
+        }
+        if norm <= tolerance || iteration - best.2 > PATIENCE {
+            return (best.1, iteration);
+        }
+        let q = apply(&p);
+        let pq = dot(&p, &q);
+        let alpha = Vec3::from_fn(|c, _| if pq[c] > 0.0 { rz[c] / pq[c] } else { 0.0 });
+        for k in 0..n {
+            x[k] += p[k].component_mul(&alpha);
+            r[k] -= q[k].component_mul(&alpha);
+        }
+        z = precondition(&r);
+        let rz_next = dot(&r, &z);
+        let beta = Vec3::from_fn(|c, _| if rz[c] > 0.0 { rz_next[c] / rz[c] } else { 0.0 });
+        for k in 0..n {
+            p[k] = z[k] + p[k].component_mul(&beta);
+        }
+        rz = rz_next;
+    }
+    if largest(&r) < best.0 {
+        best.1 = x;
+    }
+    (best.1, LIMIT)
+}
