@@ -29,24 +29,7 @@ fn after_linear_field(model: &kcview::solver::Model, a: Mat3) -> kcview::solver:
 fn assert_constant_strain(model: &kcview::solver::Model, label: &str) {
     let a = 100.0 * small_gradient();
     let state = after_linear_field(model, a);
-    let expected = Mat3::identity() + a;
-    let sigma0 = state.points.stress[0];
-    for i in 0..model.points() {
-        let err = (state.points.work[i].def_grad - expected).norm() / a.norm();
-        assert!(err < 1e-10, "{label}: point {i}: F error {err:e}");
-        let s_err = (state.points.stress[i] - sigma0).norm() / sigma0.norm();
-        assert!(s_err < 1e-10, "{label}: point {i}: stress error {s_err:e}");
-    }
-    let tau_max = state
-        .points
-        .subcell_stress
-        .iter()
-        .map(|t| t.norm())
-        .fold(0.0, f64::max);
-    assert!(
-        tau_max < 1e-10 * sigma0.norm(),
-        "{label}: stabilization stress {tau_max:e}"
-    );
+    assert_uniform(&state, Mat3::identity() + a, a.norm(), label);
 }
 
 /// Exactly six zero eigenvalues (|λ| < 1e-8 λ_max) of the linearized stiffness of `model`, the

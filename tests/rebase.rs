@@ -60,23 +60,8 @@ fn assert_patch_tests_after_reset(model: &Model, label: &str) {
     state.sync_coefficients(model).unwrap();
     compute_forces(model, &mut state, 1.0).unwrap();
     let expected = (Mat3::identity() + a) * f_h;
+    assert_uniform(&state, expected, expected.norm(), label);
     let sigma0 = state.points.stress[0];
-    for i in 0..model.points() {
-        let err = (state.points.work[i].def_grad - expected).norm() / expected.norm();
-        assert!(err < 1e-10, "{label}: point {i}: F error {err:e}");
-        let s_err = (state.points.stress[i] - sigma0).norm() / sigma0.norm();
-        assert!(s_err < 1e-10, "{label}: point {i}: stress error {s_err:e}");
-    }
-    let tau = state
-        .points
-        .subcell_stress
-        .iter()
-        .map(|t| t.norm())
-        .fold(0.0, f64::max);
-    assert!(
-        tau < 1e-10 * sigma0.norm(),
-        "{label}: stabilization {tau:e}"
-    );
     let piola = expected.determinant() * sigma0 * expected.try_inverse().unwrap().transpose();
     let rk = model.rk.as_ref().unwrap();
     let boundary: Vec<Vec3> =

@@ -181,6 +181,29 @@ pub fn small_gradient() -> Mat3 {
     1e-4 * Mat3::new(1.0, 0.3, -0.2, 0.5, -0.7, 0.4, -0.1, 0.6, 0.9)
 }
 
+/// A uniform state: every point's F equals `expected` to 1e-10 of `scale`, every point's
+/// stress equals point 0's to 1e-10 relative, and no sub-cell carries a stabilization stress
+/// above 1e-10 of it.
+pub fn assert_uniform(state: &State, expected: Mat3, scale: f64, label: &str) {
+    let sigma0 = state.points.stress[0];
+    for i in 0..state.points.stress.len() {
+        let err = (state.points.work[i].def_grad - expected).norm() / scale;
+        assert!(err < 1e-10, "{label}: point {i}: F error {err:e}");
+        let s_err = (state.points.stress[i] - sigma0).norm() / sigma0.norm();
+        assert!(s_err < 1e-10, "{label}: point {i}: stress error {s_err:e}");
+    }
+    let tau = state
+        .points
+        .subcell_stress
+        .iter()
+        .map(|t| t.norm())
+        .fold(0.0, f64::max);
+    assert!(
+        tau < 1e-10 * sigma0.norm(),
+        "{label}: stabilization stress {tau:e}"
+    );
+}
+
 /// Runs a loaded scenario to its end without recording, sampling every step; calls
 /// `on_sample` with the state and the run's energy balance error so far. Returns the outcome
 /// and the run's energy balance error.
