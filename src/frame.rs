@@ -35,6 +35,8 @@ pub enum Field {
     SupportRadius,
     /// `rk_neighbours`: the number of nodes whose RK kernel covers the point (0 for FE points).
     RkNeighbours,
+    /// `resets`: how many times the point has been re-based (recorded with re-basing only).
+    Resets,
     /// `damage`: BCJ φ, KCC δ.
     Damage,
     /// `tensile_damage`: KCC's tensile damage.
@@ -91,6 +93,7 @@ impl Field {
             Field::VolumeRatio => "volume_ratio",
             Field::SupportRadius => "support_radius",
             Field::RkNeighbours => "rk_neighbours",
+            Field::Resets => "resets",
             Field::Damage => "damage",
             Field::TensileDamage => "tensile_damage",
             Field::CompressiveDamage => "compressive_damage",
@@ -105,6 +108,7 @@ impl Field {
         Field::STATE
             .into_iter()
             .chain(Field::MATERIAL)
+            .chain([Field::Resets])
             .find(|f| f.name() == name)
     }
 
@@ -143,9 +147,12 @@ impl Field {
             Field::Speed => state.motion.v[i].norm(),
             Field::VolumeRatio => state.points.work[i].def_grad.determinant(),
             Field::SupportRadius => match &model.rk {
-                Some(rk) if state.conversion.coupling[i] > 0.0 => rk.support[i].radius,
+                Some(rk) if state.conversion.coupling[i] > 0.0 => {
+                    basis(state, i).map_or(rk.support[i].radius, |b| b.support.radius)
+                }
                 _ => 0.0,
             },
+            Field::Resets => basis(state, i).map_or(0.0, |b| f64::from(b.resets)),
             Field::RkNeighbours => state
                 .approximation
                 .rk_map()
@@ -157,10 +164,22 @@ impl Field {
     }
 }
 
-/// The per-point fields of a model's frames: [`Field::STATE`], then the [`Field::MATERIAL`]
-/// fields one of its materials has.
+/// Point i's basis, if it has been re-based.
+fn basis(state: &State, i: usize) -> Option<&crate::rebase::Basis> {
+    state.approximation.stencils.as_ref()?.basis(i)
+}
+
+/// The per-point fields of a model's frames: [`Field::STATE`], `resets` with re-basing, then
+/// the [`Field::MATERIAL`] fields one of its materials has.
 pub fn fields(model: &Model) -> Vec<Field> {
     let mut fields = Field::STATE.to_vec();
+    if model
+        .rk
+        .as_ref()
+        .is_some_and(|rk| rk.rebase_strain.is_some())
+    {
+        fields.push(Field::Resets);
+    }
     fields.extend(Field::MATERIAL.into_iter().filter(|f| {
         model
             .materials
@@ -280,6 +299,8 @@ pub struct Frames<'a> {
     names: Vec<String>,
     history: History,
     conversions: usize,
+    /// Re-basing steps already in a frame's events.
+    rebasings: usize,
     breaks: usize,
     dead_elements: usize,
 }
@@ -311,6 +332,7 @@ impl<'a> Frames<'a> {
             names,
             history: History::default(),
             conversions: 0,
+            rebasings: 0,
             breaks: 0,
             dead_elements: 0,
         }
@@ -386,6 +408,20 @@ impl<'a> Frames<'a> {
             })
             .collect();
         self.conversions = state.conversion.events.len();
+        events.extend(
+            state.conversion.rebasings[self.rebasings..]
+                .iter()
+                .map(|r| {
+                    (
+                        r.time,
+                        format!(
+                            "{} points re-based on the current configuration (correction: {} iterations, residual {:.1e})",
+                            r.points, r.iterations, r.residual
+                        ),
+                    )
+                }),
+        );
+        self.rebasings = state.conversion.rebasings.len();
         let mut marks = Vec::new();
         let mut surface_triangles = None;
         if let Some(fracture) = &state.fracture {
@@ -395,7 +431,6 @@ impl<'a> Frames<'a> {
                     .map(|b| (b.time, format!("point {} {}", b.point, b.kind))),
             );
             self.breaks = fracture.events.len();
-            events.sort_by(|a, b| a.0.total_cmp(&b.0));
             let dead = fracture.alive.iter().filter(|&&a| !a).count();
             if dead != self.dead_elements {
                 self.dead_elements = dead;
@@ -414,6 +449,7 @@ impl<'a> Frames<'a> {
                 })
                 .collect();
         }
+        events.sort_by(|a, b| a.0.total_cmp(&b.0));
         Frame {
             step: state.clock.step,
             time: state.clock.time,

@@ -107,6 +107,11 @@ impl Stencils {
         Stencils::indexed(offsets, nodes, weights, node_count)
     }
 
+    /// Row r's entries.
+    pub fn row(&self, r: usize) -> impl Iterator<Item = (usize, Vec3)> + '_ {
+        (self.offsets[r]..self.offsets[r + 1]).map(|e| (self.nodes[e] as usize, self.weights[e]))
+    }
+
     /// These stencils with the rows `replaced` (`(row, entries)`, in increasing row order)
     /// swapped in: the other rows are copied in blocks, and the transposed index rebuilt.
     pub fn with_rows_replaced<'r>(

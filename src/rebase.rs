@@ -17,10 +17,11 @@
 //!   an element that tangles cannot invert a sub-cell;
 //! - the volume it has now, v = J V (J the point's det F since its last basis).
 //!
-//! The stencils act on the same vector as every other point's: RK coefficients, which at a
-//! re-based node are its nodal values (its row of Λ becomes the identity). The deformation
-//! gradient the stencil measures is then the one since the reset, F_r, and the point's F is
-//! F_r F_reset. Stresses, history and the sub-cell stresses stay where they are.
+//! The rows are built on nodal values and composed with Λ ([`Rebuilt::compose`]), so they act
+//! on the same vector as every other point's, the RK coefficients, and Λ does not change. The
+//! deformation gradient a row measures is then the one since the reset, F_r (the identity at
+//! the reset, whatever the coefficients), and the point's F is F_r F_reset. Stresses, history
+//! and the sub-cell stresses stay where they are.
 //!
 //! # The integration constraint
 //!
@@ -56,6 +57,13 @@ pub type Column = (usize, u8);
 /// (`solver.rebase_strain`; not yet chosen by measurement, `docs/decisions.md#rebasing`).
 pub const DEFAULT_STRAIN: f64 = 0.4;
 
+/// The share of the stabilization α that a re-based point's stress-point sub-cells carry: a
+/// stress point samples the gradient where an octant averages it, and at the full α the lowest
+/// modes of a free re-based 4 × 4 × 4-node block are up to 20 % stiffer than 2 × 2 × 2-Gauss
+/// FE on the same nodes; shares from about 0.55 to 0.85 keep them within 15 %, with the
+/// reference's shapes, after stretch 1.5 with shear 0.5 (`docs/decisions.md#rebasing`).
+pub const STRESS_POINT_STABILIZATION: f64 = 0.65;
+
 /// The basis of a re-based point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Basis {
@@ -65,6 +73,9 @@ pub struct Basis {
     pub inverse: Mat3,
     /// The point's kernel support at its last reset (the current spacing then).
     pub support: crate::rk::Support,
+    /// 1 / ‖g‖ at its last reset, ‖g‖ = (Σ_J |g_IJ|²)^½ the largest over its point and
+    /// sub-cell rows (m): the length its stiffness acts over, for the time step.
+    pub gradient_length: f64,
     /// Resets so far.
     pub resets: u32,
 }
@@ -88,16 +99,80 @@ pub struct Rebuilt {
     pub volume: f64,
     /// The basis scale of its kernels (its support's reach).
     scale: Vec3,
-    /// The point's entries: column, ∇φ at the point, kernel weight, the column's position.
+    /// The point's entries: column, gradient weight, kernel weight, the column's position
+    /// (the nodal one, then its coefficient once [`Rebuilt::compose`]d).
     entries: Vec<(Column, Vec3, f64, Vec3)>,
     /// Its sub-cells' rows (empty for a dead slot).
     pub cells: Vec<Vec<(Column, Vec3)>>,
+    /// The nodes whose kernels cover the point.
+    pub kernel_neighbours: usize,
 }
 
 impl Rebuilt {
+    /// 1 / ‖g‖, the largest norm (Σ_J |g_J|²)^½ over the point's row and its sub-cells' rows
+    /// ([`Basis::gradient_length`]).
+    pub fn gradient_length(&self) -> f64 {
+        let norm = |row: &mut dyn Iterator<Item = Vec3>| row.map(|g| g.norm_squared()).sum::<f64>();
+        let largest = self
+            .cells
+            .iter()
+            .map(|c| norm(&mut c.iter().map(|e| e.1)))
+            .fold(norm(&mut self.entries.iter().map(|e| e.1)), f64::max);
+        1.0 / largest.sqrt()
+    }
+
     /// The point's stencil row.
     pub fn point_row(&self) -> impl Iterator<Item = (Column, Vec3)> + '_ {
         self.entries.iter().map(|&(c, g, _, _)| (c, g))
+    }
+
+    /// The rows, which act on nodal values, turned into rows on the RK coefficients d, the
+    /// vector every stencil acts on: with u_J = Σ_K Λ_JK d_K (`lambda(J)`: row J of Λ, on nodes
+    /// and on mirror images of nodes), a row g on nodal values is the row Σ_J g_J Λ_JK on the
+    /// coefficients. An entry's kernel weight spreads the same way (|Λ_JK| w_J), and its
+    /// position becomes its column's coefficient (`position`), so the correction's linear fit
+    /// is over the fields the coefficients of a linear field make. A re-basing leaves Λ as it
+    /// is: the other points' coefficients, and the deformation their rows measure, do not
+    /// jump.
+    pub fn compose<'m>(
+        &mut self,
+        lambda: impl Fn(usize) -> (&'m [(usize, f64)], &'m [(usize, u8, f64)]),
+        position: impl Fn(Column) -> Vec3,
+    ) {
+        let spread = |(j, image): Column, add: &mut dyn FnMut(Column, f64)| {
+            let (nodes, images) = lambda(j);
+            for &(k, l) in nodes {
+                add((k, image), l);
+            }
+            for &(k, mirror, l) in images {
+                add((k, image ^ mirror), l);
+            }
+        };
+        let mut point: BTreeMap<Column, (Vec3, f64)> = BTreeMap::new();
+        for &(c, g, w, _) in &self.entries {
+            spread(c, &mut |k, l| {
+                let e = point.entry(k).or_insert((Vec3::zeros(), 0.0));
+                e.0 += l * g;
+                e.1 += l.abs() * w;
+            });
+        }
+        self.entries = point
+            .into_iter()
+            .filter(|(_, (_, w))| *w > 0.0)
+            .map(|(c, (g, w))| (c, g, w, position(c)))
+            .collect();
+        for cell in &mut self.cells {
+            let mut row: BTreeMap<Column, Vec3> = BTreeMap::new();
+            for &(c, g) in cell.iter() {
+                spread(c, &mut |k, l| {
+                    *row.entry(k).or_insert_with(Vec3::zeros) += l * g
+                });
+            }
+            *cell = row
+                .into_iter()
+                .filter(|(_, g)| *g != Vec3::zeros())
+                .collect();
+        }
     }
 }
 
@@ -152,6 +227,7 @@ pub fn rebuild(
         point,
         volume,
         scale,
+        kernel_neighbours: entries.len(),
         entries,
         cells,
     })
@@ -203,10 +279,10 @@ pub fn correct(
     rebuilt: &mut [Rebuilt],
     target: &BTreeMap<Column, Vec3>,
     neighbours: &Neighbours,
-    reach: f64,
+    (reach, position): (f64, &(dyn Fn(Column) -> Vec3 + Sync)),
     keep: impl Fn(usize, usize) -> bool + Sync,
 ) -> Correction {
-    reach_target(rebuilt, target, neighbours, reach, keep);
+    reach_target(rebuilt, target, neighbours, (reach, position), keep);
     let mut index: BTreeMap<Column, usize> = BTreeMap::new();
     for r in rebuilt.iter() {
         for &(c, _, _, _) in &r.entries {
@@ -327,7 +403,7 @@ fn reach_target(
     rebuilt: &mut [Rebuilt],
     target: &BTreeMap<Column, Vec3>,
     neighbours: &Neighbours,
-    reach: f64,
+    (reach, position): (f64, &(dyn Fn(Column) -> Vec3 + Sync)),
     keep: impl Fn(usize, usize) -> bool + Sync,
 ) {
     let largest = target.values().map(|b| b.amax()).fold(0.0, f64::max);
@@ -344,9 +420,7 @@ fn reach_target(
         return;
     }
     rebuilt.par_iter_mut().for_each(|r| {
-        let Some(x) = r.entries.iter().find(|e| e.0 == (r.point, 0)).map(|e| e.3) else {
-            return;
-        };
+        let x = neighbours.candidate(r.point).0;
         let half = r.scale * (reach - 1.0) * 2.0;
         let mut candidates = Vec::new();
         neighbours.near_box(
@@ -360,10 +434,10 @@ fn reach_target(
             if !unreached.contains(&column) {
                 continue;
             }
-            let (position, support) = neighbours.candidate(c);
-            let w = crate::rk::cubic_spline(support.z(x - position) / reach).0;
+            let (at, support) = neighbours.candidate(c);
+            let w = crate::rk::cubic_spline(support.z(x - at) / reach).0;
             if w > 0.0 {
-                r.entries.push((column, Vec3::zeros(), w, position));
+                r.entries.push((column, Vec3::zeros(), w, position(column)));
             }
         }
     });

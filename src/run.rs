@@ -167,6 +167,9 @@ pub struct RunSummary {
     /// Coupled runs: triggers fired, and the fractions of points with R = 1 and with R > 0
     /// at the end.
     pub conversions: Option<(usize, f64, f64)>,
+    /// Runs with re-basing: the steps that re-based points, the point resets in all and the
+    /// wall time they took (s).
+    pub rebasing: Option<(usize, usize, f64)>,
     /// Runs with fracture criteria: what broke, and the fragment table.
     pub fracture: Option<FractureSummary>,
     /// Every rigid projectile's tip position (m) and speed along its axis (m/s) at the end.
@@ -453,6 +456,18 @@ fn summary(
                     count(|r| r > 0.0),
                 )
             }),
+        rebasing: model
+            .rk
+            .as_ref()
+            .filter(|rk| rk.rebase_strain.is_some())
+            .map(|_| {
+                let r = &state.conversion.rebasings;
+                (
+                    r.len(),
+                    r.iter().map(|r| r.points).sum(),
+                    r.iter().map(|r| r.seconds).sum(),
+                )
+            }),
         outcome: run.outcome,
     }
 }
@@ -603,6 +618,18 @@ impl std::fmt::Display for RunSummary {
                 100.0 * full,
                 100.0 * partial
             )?;
+        }
+        if let Some((steps, points, seconds)) = s.rebasing {
+            write!(f, "  re-basing: {steps} steps, {points} point resets")?;
+            if points > 0 {
+                write!(
+                    f,
+                    ", {:.1} µs per point rebuilt, {:.1} % of the wall time",
+                    1e6 * seconds / points as f64,
+                    100.0 * seconds / s.wall_seconds.max(f64::MIN_POSITIVE)
+                )?;
+            }
+            writeln!(f)?;
         }
         if let Some(fracture) = &s.fracture {
             let largest = fracture

@@ -133,45 +133,11 @@ fn free_block_has_six_zero_modes() {
     }
 }
 
-/// No spurious low-energy modes (`docs/decisions.md#small-strain-study`) of `model`, a free
-/// 4 × 4 × 4-node block: its lowest ten non-rigid frequencies (stiffness on nodal values,
-/// lumped nodal masses) lie within 15 % of those of 2 × 2 × 2-Gauss FE on the same nodes and
-/// masses, and each of those modes has a reference shape: its Rayleigh quotient under the
-/// reference stiffness gives a frequency no more than 15 % above the top of the reference's
-/// lowest-ten band. A spurious (hourglass-like) mode is one the reference finds far stiffer
-/// than that. Counting zero eigenvalues alone misses unstabilized nodal integration, which
-/// passes that count and still has such soft modes. Returns the frequency ratios.
+/// No spurious low-energy modes of `model`, a free block, on its reference configuration
+/// (see [`assert_no_spurious_modes_of`]).
 fn assert_no_spurious_modes(model: &kcview::solver::Model, label: &str) -> Vec<f64> {
-    let band = 6..16;
-    let (values, vectors) = modes(&stiffness(model), &model.mass);
     let reference = gauss_stiffness(&model.mesh, &ELASTIC);
-    let (ref_values, _) = modes(&reference, &model.mass);
-    let band_top = ref_values[band.end - 1].sqrt();
-    let mut ratios = Vec::new();
-    for m in band {
-        let omega = values[m].sqrt();
-        let omega_ref = ref_values[m].sqrt();
-        let ratio = omega / omega_ref;
-        let phi = vectors.column(m);
-        let mass_norm: f64 = (0..phi.len())
-            .map(|r| phi[r] * phi[r] * model.mass[r / 3])
-            .sum();
-        let rayleigh = (phi.transpose() * &reference * phi)[(0, 0)] / mass_norm;
-        let shape_ratio = rayleigh.sqrt() / band_top;
-        println!(
-            "{label} mode {m}: ω/ω_ref = {ratio:.3}, reference-stiffness frequency / band top = {shape_ratio:.3}"
-        );
-        assert!(
-            (ratio - 1.0).abs() < 0.15,
-            "{label}: mode {m}: ω/ω_ref = {ratio:.3}"
-        );
-        assert!(
-            shape_ratio < 1.15,
-            "{label}: mode {m}: {shape_ratio:.3} of the band top"
-        );
-        ratios.push(ratio);
-    }
-    ratios
+    assert_no_spurious_modes_of(&stiffness(model), &reference, &model.mass, label)
 }
 
 /// FE points: no spurious low-energy modes, regular and distorted (see

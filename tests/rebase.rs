@@ -113,6 +113,91 @@ fn rebased_transition_zone_passes_the_patch_tests() {
     }
 }
 
+/// After a deformation that is not homogeneous (x = X + κ (Y², Z², X²) / L, gradients up to
+/// 0.6), the RK coefficients of the positions are no longer the nodal positions; a re-based
+/// point's rows must still measure F_r = 1 at its reset (to 1e-10), in an RK block and in a
+/// transition zone, regular and distorted.
+#[test]
+fn rebased_rows_measure_no_deformation_at_the_reset() {
+    for (distortion, zone) in [(0.0, false), (0.15, false), (0.0, true), (0.15, true)] {
+        let mesh = block(5, distortion, 13);
+        let rk = kcview::rk::DEFAULT_SUPPORT;
+        let model = elastic_model(mesh.clone(), Controls::default().stabilization);
+        let model = if zone {
+            let r = mesh
+                .nodes
+                .iter()
+                .map(|x| ((0.03 - x.norm()) / 0.015).clamp(0.0, 1.0))
+                .collect();
+            model.into_coupled(rk, r).unwrap()
+        } else {
+            model.into_rk(rk).unwrap()
+        };
+        let mut state = State::new(&model, vec![Vec3::zeros(); model.points()]).unwrap();
+        let (kappa, length) = (0.3, 0.04);
+        for i in 0..model.points() {
+            let p = model.mesh.nodes[i];
+            state.motion.x[i] = p + kappa * Vec3::new(p.y * p.y, p.z * p.z, p.x * p.x) / length;
+        }
+        state.sync_coefficients(&model).unwrap();
+        let coefficients = &state.approximation.coefficients.as_ref().unwrap().x;
+        let offset = (0..model.points())
+            .map(|i| (coefficients[i] - state.motion.x[i]).norm())
+            .fold(0.0, f64::max);
+        assert!(
+            offset > 1e-5,
+            "the coefficients are the positions ({offset:e} m)"
+        );
+        compute_forces(&model, &mut state, 0.0).unwrap();
+        let points = converted(&state);
+        state.rebase(&model, &points).unwrap();
+        compute_forces(&model, &mut state, 0.0).unwrap();
+        let stencils = state.approximation.stencils.as_ref().unwrap();
+        for &i in &points {
+            let f_r = stencils.relative(i, &state.points.work[i].def_grad);
+            let err = (f_r - Mat3::identity()).norm();
+            assert!(
+                err < 1e-10,
+                "distortion {distortion}, zone {zone}: point {i}: F_r error {err:e}"
+            );
+        }
+    }
+}
+
+/// A free RK block of 4 × 4 × 4 nodes re-based, stress-free, after stretch 1.5 with shear 0.5
+/// (a logarithmic stretch of 0.55, past the default tolerance: where a reset happens), and
+/// re-based undeformed: its lowest ten non-rigid modes against 2 × 2 × 2-Gauss FE on the
+/// deformed nodes, within 15 % and with the reference's shapes
+/// ([`assert_no_spurious_modes_of`]), regular and distorted. (After stretch 3 with shear 1
+/// the frequencies stay within 15 % but the tenth mode's shape reaches 1.28 of the band top:
+/// `docs/decisions.md#rebasing`.)
+#[test]
+fn rebased_block_has_no_spurious_low_energy_modes() {
+    let moderate = Mat3::new(1.5, 0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+    for (f, distortion) in [
+        (moderate, 0.0),
+        (moderate, 0.15),
+        (Mat3::identity(), 0.0),
+        (Mat3::identity(), 0.15),
+    ] {
+        let model = elastic_model(block(4, distortion, 5), Controls::default().stabilization)
+            .into_rk(kcview::rk::DEFAULT_SUPPORT)
+            .unwrap();
+        let mut state = deformed(&model, f);
+        let points = converted(&state);
+        state.rebase(&model, &points).unwrap();
+        let mut mesh = model.mesh.clone();
+        mesh.nodes.clone_from(&state.motion.x);
+        let reference = gauss_stiffness(&mesh, &ELASTIC);
+        assert_no_spurious_modes_of(
+            &stiffness_at(&model, &state),
+            &reference,
+            &model.mass,
+            &format!("re-based after {f:?}, distortion {distortion}"),
+        );
+    }
+}
+
 /// A block of 9 × 9 × 3 nodes at spacing h = 10 mm whose centre column turns about z faster
 /// than its rim: the vortex x = c + Q(θ(r)) (X − c), θ = θ₀ exp(−r²/r₀²), r₀ = 25 mm, θ₀ =
 /// `turn` · t / `duration`. Returns the model (elastic RK, re-based past `strain` if given).
@@ -278,4 +363,80 @@ fn energy_balance_holds_across_resets() {
     println!("energy error {with:.3e} with {resets} re-basing steps, {without:.3e} without");
     assert!(resets >= 5, "{resets} re-basing steps");
     assert!(with <= without.max(0.01), "{with:e} against {without:e}");
+}
+
+/// The RK Taylor bar at 4 × 40 (227 m/s, to 80 µs) re-based at the default tolerance
+/// completes with its energy balance within 1 %, its final length and footprint radius within
+/// the bands of the RK Taylor bar's verification (published 21.4 mm ± 3 %, 7.0 mm ± 6 %), and
+/// its resets show in the summary, the events and the `resets` field. Before re-based rows
+/// were composed with Λ, this run stopped at 8.6 µs with an inverted point.
+#[test]
+fn the_rebased_rk_taylor_bar_completes_and_records_its_resets() {
+    let dir = tempfile::tempdir().unwrap();
+    let sets: Vec<String> = [
+        "method=\"rk\"",
+        "mesh.radial_divisions=4",
+        "mesh.axial_divisions=40",
+        "solver.rebase=true",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let loaded = kcview::scenario::load("taylor-bar", &sets).unwrap();
+    let path = dir.path().join("rebased.rrd");
+    let s = record_to(&loaded, &path);
+    assert!(
+        matches!(s.outcome, kcview::run::Outcome::Completed),
+        "{:?}",
+        s.outcome
+    );
+    assert!(
+        s.max_balance_error < 0.01,
+        "energy balance error {:e}",
+        s.max_balance_error
+    );
+    let (steps, resets, seconds) = s.rebasing.unwrap();
+    println!(
+        "re-based: {steps} re-basing steps, {resets} point resets, {:.1} µs per point",
+        1e6 * seconds / resets as f64
+    );
+    assert!(steps > 0 && resets > 0);
+    let read = kcview::record::read_rrd(&path).unwrap();
+    let last = read.frames.last().unwrap();
+    let length = last
+        .positions
+        .iter()
+        .map(|x| f64::from(x[2]))
+        .fold(f64::MIN, f64::max);
+    let radius = last
+        .positions
+        .iter()
+        .map(|x| f64::from(x[0]).hypot(f64::from(x[1])))
+        .fold(0.0, f64::max);
+    println!(
+        "final length {:.3} mm, footprint radius {:.3} mm",
+        length * 1e3,
+        radius * 1e3
+    );
+    assert!(
+        (length / 21.4e-3 - 1.0).abs() < 0.03,
+        "final length {length}"
+    );
+    assert!(
+        (radius / 7.0e-3 - 1.0).abs() < 0.06,
+        "footprint radius {radius}"
+    );
+    let events = &read.texts["/events"];
+    assert_eq!(
+        events
+            .iter()
+            .filter(|(_, t)| t.contains("re-based"))
+            .count(),
+        steps
+    );
+    let last = &read.frames.last().unwrap().fields["resets"];
+    assert!(
+        last.iter().all(|&r| r >= 1.0),
+        "every point of the rod is re-based"
+    );
 }

@@ -182,6 +182,32 @@ fn rk_taylor_bar_final_shape() {
     assert!(error < 0.01, "energy balance error {error:e}");
 }
 
+/// Re-based RK Taylor bar (`solver.rebase = true`, the default tolerance): the bands of
+/// [`rk_taylor_bar_final_shape`] on the same 6 × 60 mesh, 21.4 mm ± 3 % and 7.0 mm ± 6 %,
+/// energy balance error below 1 % (the suite checks the same bands at 4 × 40 in
+/// tests/rebase.rs).
+#[test]
+#[ignore = "2 minutes on 2 cores"]
+fn rebased_rk_taylor_bar_final_shape() {
+    let (length, radius, error) = taylor_bar(&[
+        "method=\"rk\"",
+        "mesh.radial_divisions=6",
+        "mesh.axial_divisions=60",
+        "solver.rebase=true",
+    ]);
+    assert!(
+        (length / 21.4e-3 - 1.0).abs() < 0.03,
+        "final length {} mm",
+        length * 1e3
+    );
+    assert!(
+        (radius / 7.0e-3 - 1.0).abs() < 0.06,
+        "mushroom radius {} mm",
+        radius * 1e3
+    );
+    assert!(error < 0.01, "energy balance error {error:e}");
+}
+
 /// Objectivity: a block carrying a uniform stress σ₀ turned rigidly by 90° about a skew axis
 /// in 200 steps ends with exactly the rotated stress R σ₀ Rᵀ (to 1e-8 relative) and no
 /// stabilization stress: a rigid rotation creates no new stress.

@@ -16,7 +16,7 @@
 //! | `world/fe_surface` | `Mesh3D`: triangle indices at the first frame and again whenever elements die (temporal: static ones would hide the updates); vertex positions (all points) and vertex colours per frame |
 //! | `world/rigid/wall_{i}` | square outline (`LineStrips3D`) and a two-triangle `Mesh3D`, static |
 //! | `world/fragments` | `Points3D` per frame: one point per fragment at its centroid, radius from its mass, in its fragment colour; pieces of more than one point labelled with id, mass and points |
-//! | `events` | `TextLog`: conversion, failure and erosion events, each at its own simulated time |
+//! | `events` | `TextLog`: conversion, re-basing, failure and erosion events, each at its own simulated time |
 //! | `metrics/<suffix>` | `Scalars` sent in columns; `SeriesLines` style (static) for `metrics/energy/*` |
 //! | `metrics/fragments/count` | `Scalars`: the number of fragments, per frame |
 //! | `metrics/fragments/mass_histogram` | `BarChart` per frame: fragments per decade of mass over the body's, m/M ≤ 1e-5, (1e-5, 1e-4], …, (0.1, 1] |
@@ -73,7 +73,7 @@ pub const POINTS_PATH: &str = "world/points";
 pub const FE_SURFACE_PATH: &str = "world/fe_surface";
 /// Fragment centroids.
 pub const FRAGMENTS_PATH: &str = "world/fragments";
-/// Conversion, failure and erosion events.
+/// Conversion, re-basing, failure and erosion events.
 pub const EVENTS_PATH: &str = "events";
 /// The number of fragments.
 pub const FRAGMENT_COUNT_PATH: &str = "metrics/fragments/count";

@@ -27,7 +27,7 @@ pub(super) fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> 
     let converted = fire_triggers(model, state);
     let broken = break_links(model, state);
     let due = super::rebase::due(model, state);
-    if converted.is_empty() && broken.is_empty() && due.is_empty() {
+    if converted.is_empty() && broken.is_empty() && !due {
         return Ok(false);
     }
     let adjacent = model.mesh.node_elements();
@@ -43,10 +43,50 @@ pub(super) fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> 
             rebased[i] = stencils.basis(i).is_some();
         }
     }
-    for &i in &due {
-        rebased[i] = true;
-    }
     let eroded = |i: usize| state.fracture.as_ref().is_some_and(|f| f.eroded[i]);
+    // The rows of Λ rebuilt: those of the points that changed R or lost a link. A re-based
+    // row is composed with the rows of Λ of its nodes (`crate::rebase`), so a re-based point
+    // whose row uses a node whose row of Λ changes is re-based again.
+    let coupling = &state.conversion.coupling;
+    let mut nodes: Vec<usize> = broken
+        .iter()
+        .copied()
+        .filter(|&k| coupling[k] > 0.0)
+        .chain(converted.iter().copied())
+        .collect();
+    nodes.sort_unstable();
+    nodes.dedup();
+    if let Some(stencils) = &state.approximation.stencils {
+        let ni = &stencils.integration;
+        for &k in &nodes {
+            let images = ni
+                .point_images
+                .iter()
+                .flat_map(|im| im.stencils.rows_using(k));
+            for r in ni.points.rows_using(k).chain(images) {
+                if stencils.basis(r).is_some() {
+                    rebased[r] = true;
+                }
+            }
+        }
+    }
+    // A re-basing takes every fully converted point with a domain at once (those whose R
+    // changes now keep their rows for this step): the correction of a few points among
+    // neighbours on older bases is ill-conditioned (`docs/decisions.md#rebasing`).
+    if let Some(stencils) = state.approximation.stencils.as_ref() {
+        if due || rebased.iter().any(|&b| b) {
+            let mut rebuilt = vec![false; model.points()];
+            for &i in &points {
+                rebuilt[i] = true;
+            }
+            let ni = &stencils.integration;
+            for i in 0..model.points() {
+                if coupling[i] == 1.0 && ni.volume[i] > 0.0 && !rebuilt[i] {
+                    rebased[i] = true;
+                }
+            }
+        }
+    }
     let rebase: Vec<usize> = (0..model.points())
         .filter(|&i| rebased[i] && !eroded(i))
         .collect();
@@ -64,19 +104,6 @@ pub(super) fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> 
         relinked[i] = true;
     }
     let unchanged = |i: usize, e: usize| !changed_element[e] && !relinked[i];
-    let coupling = &state.conversion.coupling;
-    let mut nodes: Vec<usize> = broken
-        .iter()
-        .copied()
-        .filter(|&k| coupling[k] > 0.0)
-        .chain(converted)
-        .filter(|&k| !rebased[k] || eroded(k))
-        .collect();
-    nodes.sort_unstable();
-    nodes.dedup();
-    if !rebase.is_empty() {
-        super::rebase::rebase(model, state, &rebase, &adjacent)?;
-    }
     let time = state.clock.time;
     let coupling = &state.conversion.coupling;
     let approximation = &mut state.approximation;
@@ -97,6 +124,9 @@ pub(super) fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> 
     }
     if approximation.coefficients.is_none() && coupling.iter().any(|&r| r > 0.0) {
         approximation.coefficients = Some(Coefficients::new(model));
+    }
+    if !rebase.is_empty() {
+        super::rebase::rebase(model, state, &rebase, &adjacent)?;
     }
     Ok(true)
 }

@@ -278,7 +278,15 @@ impl PointUpdate<'_> {
     ) -> Option<Mat3> {
         let ni = self.ni;
         let (lambda, mu) = material.elastic().lame();
-        let alpha = self.model.controls.stabilization;
+        // A re-based point's sub-cells are stress points, which see more of a mode than an
+        // octant's average does (`crate::rebase::STRESS_POINT_STABILIZATION`).
+        let rebased = self.bases.is_some_and(|b| b[i].is_some());
+        let (alpha, sub_cell) = if rebased {
+            let share = crate::rebase::STRESS_POINT_STABILIZATION;
+            (share * self.model.controls.stabilization, "stress point")
+        } else {
+            (self.model.controls.stabilization, "octant")
+        };
         let range = ni.subcell_offsets[i]..ni.subcell_offsets[i + 1];
         let mut subcell_sum = Mat3::zeros();
         for (slot, k) in range.enumerate() {
@@ -296,7 +304,7 @@ impl PointUpdate<'_> {
             }
             let det_k = fk.determinant();
             let (true, Some(fk_inv)) = (is_positive(det_k), fk.try_inverse()) else {
-                work.inverted = Some(("octant", det_k));
+                work.inverted = Some((sub_cell, det_k));
                 return None;
             };
             let tau = &mut subcell_stress[slot];

@@ -9,20 +9,17 @@ use super::{Failure, Model, State};
 use crate::nodal_integration::ImageStencils;
 use crate::rebase::{Basis, Column, Rebuilt};
 use crate::rk::Neighbours;
-use crate::symmetry::Symmetry;
-use crate::transform::NodalMap;
 use crate::{Mat3, Vec3};
 use std::collections::BTreeMap;
 
-/// The points due for a new basis, sorted: every fully converted point (R = 1) with a domain
-/// whose deformation since its last basis passes the model's tolerance (none without
-/// re-basing).
-pub(super) fn due(model: &Model, state: &State) -> Vec<usize> {
+/// Whether a fully converted point (R = 1) with a domain has deformed past the model's
+/// tolerance since its last basis (never without re-basing).
+pub(super) fn due(model: &Model, state: &State) -> bool {
     let (Some(strain), Some(stencils)) = (
         model.rk.as_ref().and_then(|rk| rk.rebase_strain),
         &state.approximation.stencils,
     ) else {
-        return Vec::new();
+        return false;
     };
     let ni = &stencils.integration;
     let coupling = &state.conversion.coupling;
@@ -30,14 +27,14 @@ pub(super) fn due(model: &Model, state: &State) -> Vec<usize> {
     (0..model.points())
         .into_par_iter()
         .filter(|&i| coupling[i] == 1.0 && ni.volume[i] > 0.0)
-        .filter(|&i| crate::rebase::log_stretch(&stencils.relative(i, &work[i].def_grad)) > strain)
-        .collect()
+        .any(|i| crate::rebase::log_stretch(&stencils.relative(i, &work[i].def_grad)) > strain)
 }
 
 /// Re-bases the points `points` (sorted) on the current positions: their kernels, neighbours,
-/// point and sub-cell stencils, volumes and rows of Λ (the identity: their coefficients are
-/// their nodal values), corrected for the integration constraint ([`crate::rebase`]). The
-/// map Λ is rebuilt. `adjacent`: the mesh's [`crate::mesh::Mesh::node_elements`].
+/// point and sub-cell stencils and volumes, corrected for the integration constraint and
+/// composed with Λ, which stays as it is ([`crate::rebase`]). `adjacent`: the mesh's
+/// [`crate::mesh::Mesh::node_elements`]. The RK coefficients are solved for the current
+/// positions first.
 pub(super) fn rebase(
     model: &Model,
     state: &mut State,
@@ -45,7 +42,9 @@ pub(super) fn rebase(
     adjacent: &[Vec<(usize, usize)>],
 ) -> Result<(), Failure> {
     let rk = model.rk.as_ref().expect("re-basing needs RK supports");
+    let started = std::time::Instant::now();
     let time = state.clock.time;
+    state.sync_coefficients(model)?;
     let x = &state.motion.x;
     let supports = crate::rk::supports_at(
         &model.mesh,
@@ -100,7 +99,7 @@ pub(super) fn rebase(
             (i, f, volume, fractions)
         })
         .collect();
-    let target = integration_target(model, stencils, work, &prepared, time)?;
+    let target = integration_target(stencils, work, points);
     let mut rebuilt: Vec<Rebuilt> = prepared
         .par_iter()
         .map(|(i, _, volume, fractions)| {
@@ -127,9 +126,24 @@ pub(super) fn rebase(
         })
         .collect::<Result<_, _>>()
         .map_err(|error| Failure::RkSupport { time, error })?;
+    let map = stencils
+        .rk
+        .as_ref()
+        .expect("fully converted points have a map");
+    let coefficients = &state
+        .approximation
+        .coefficients
+        .as_ref()
+        .expect("fully converted points have coefficients")
+        .x;
+    let position = |(j, image): Column| model.symmetry.point(image, coefficients[j]);
+    rebuilt.par_iter_mut().for_each(|r| {
+        r.compose(|j| (map.row(j), map.row_images(j)), position);
+    });
     let keep = |i: usize, j: usize| links.is_none_or(|l| l.linked(i, j));
     let reach = 1.0 + 1.0 / rk.normalized_support;
-    let correction = crate::rebase::correct(&mut rebuilt, &target, &neighbours, reach, keep);
+    let correction =
+        crate::rebase::correct(&mut rebuilt, &target, &neighbours, (reach, &position), keep);
     let n = model.points();
     let ni = &mut stencils.integration;
     let split = |row: &mut dyn Iterator<Item = (Column, Vec3)>| {
@@ -198,18 +212,19 @@ pub(super) fn rebase(
         );
     }
     let bases = stencils.bases.get_or_insert_with(|| vec![None; n]);
-    for &i in points {
-        let f = work[i].def_grad;
+    for r in &rebuilt {
+        let (i, f) = (r.point, work[r.point].def_grad);
         bases[i] = Some(Basis {
             def_grad: f,
             inverse: f.try_inverse().unwrap_or_else(Mat3::identity),
             support: supports[i],
+            gradient_length: r.gradient_length(),
             resets: bases[i].map_or(0, |b| b.resets) + 1,
         });
     }
     if let Some(map) = &mut stencils.rk {
-        for (&i, r) in points.iter().zip(&point_rows) {
-            map.neighbours[i] = (r.0.len() + r.1.len()) as u32;
+        for r in &rebuilt {
+            map.neighbours[r.point] = r.kernel_neighbours as u32;
         }
     }
     state.conversion.rebasings.push(Rebasing {
@@ -217,92 +232,33 @@ pub(super) fn rebase(
         points: points.len(),
         iterations: correction.iterations,
         residual: correction.residual,
+        seconds: started.elapsed().as_secs_f64(),
     });
     Ok(())
 }
 
-/// The integration constraint the re-based points must meet, and their rows of Λ set to the
-/// identity (the map rebuilt). A uniform Cauchy stress σ puts σ v cof(F_r) g_IJ on column J
-/// through point I's row; the target keeps the nodal forces of every uniform stress as they
-/// were: with w the columns' weights Σ_I v_I cof(F_r,I) g_IJ over every point (an image
-/// column's taken to its node as M w) and Λ, Λ' the maps before and after, the re-based points'
-/// rows must give Λ'ᵀ Λ⁻ᵀ w less what the other points' rows give. Image columns keep their
-/// weights.
+/// The integration constraint the re-based points must meet: a uniform Cauchy stress σ puts
+/// σ v cof(F_r) g_IJ on column J through point I's row, and the new rows of `points` must put
+/// on every column (a node, or a mirror image of one) the force of every uniform stress their
+/// previous rows put there, Σ_I V_I cof(F_r,I) g_IJ. Λ does not change, so the nodal forces
+/// stay those of the previous stencils.
 fn integration_target(
-    model: &Model,
-    stencils: &mut super::LiveStencils,
+    stencils: &super::LiveStencils,
     work: &[super::PointWork],
-    prepared: &[(usize, Mat3, f64, Vec<f64>)],
-    time: f64,
-) -> Result<BTreeMap<Column, Vec3>, Failure> {
-    let n = model.points();
+    points: &[usize],
+) -> BTreeMap<Column, Vec3> {
     let ni = &stencils.integration;
-    let mut tensor = vec![Mat3::zeros(); n];
-    for i in 0..n {
-        if ni.volume[i] > 0.0 {
-            let f = stencils.relative(i, &work[i].def_grad);
-            tensor[i] = ni.volume[i] * crate::fe::cofactor(&f);
-        }
-    }
-    let mut in_set = vec![false; n];
-    for &(i, _, _, _) in prepared {
-        in_set[i] = true;
-    }
-    let gather = |select: &(dyn Fn(usize) -> bool + Sync)| -> Vec<Vec3> {
-        let t = |row: usize| {
-            if select(row) {
-                tensor[row]
-            } else {
-                Mat3::zeros()
-            }
-        };
-        (0..n)
-            .into_par_iter()
-            .map(|j| {
-                let mut w = ni.points.gather(j, t);
-                if let Some(images) = &ni.point_images {
-                    w += images.gather(j, t);
-                }
-                w
-            })
-            .collect()
-    };
-    let all = gather(&|_| true);
-    let of_set = gather(&|i| in_set[i]);
-    let mut images: BTreeMap<Column, Vec3> = BTreeMap::new();
-    if let Some(rows) = &ni.point_images {
-        for &(i, _, _, _) in prepared {
-            for (j, image, g) in rows.row(i) {
-                *images.entry((j, image)).or_insert_with(Vec3::zeros) += tensor[i] * g;
-            }
-        }
-    }
-    let failed = |error| Failure::Transform { time, error };
-    let map = stencils
-        .rk
-        .as_mut()
-        .expect("fully converted points have a map");
-    let mut nodal = vec![Vec3::zeros(); n];
-    map.map.solve_transposed(&all, &mut nodal).map_err(failed)?;
-    for &(i, _, _, _) in prepared {
-        map.lambda_rows[i] = vec![(i, 1.0)];
-        if let Some(row) = map.lambda_images.get_mut(i) {
-            row.clear();
-        }
-    }
-    map.map = NodalMap::new(&map.lambda_rows, &map.lambda_images);
-    let mut wanted = vec![Vec3::zeros(); n];
-    map.map.apply_transposed(&nodal, &mut wanted);
     let mut target: BTreeMap<Column, Vec3> = BTreeMap::new();
-    for j in 0..n {
-        let b = wanted[j] - (all[j] - of_set[j]);
-        if b != Vec3::zeros() {
-            target.insert((j, 0), b);
+    for &i in points {
+        let t = ni.volume[i] * crate::fe::cofactor(&stencils.relative(i, &work[i].def_grad));
+        for (j, g) in ni.points.row(i) {
+            *target.entry((j, 0)).or_insert_with(Vec3::zeros) += t * g;
+        }
+        if let Some(images) = &ni.point_images {
+            for (j, image, g) in images.row(i) {
+                *target.entry((j, image)).or_insert_with(Vec3::zeros) += t * g;
+            }
         }
     }
-    for (&(j, image), w) in &images {
-        *target.entry((j, 0)).or_insert_with(Vec3::zeros) -= Symmetry::vector(image, *w);
-        target.insert((j, image), *w);
-    }
-    Ok(target)
+    target
 }

@@ -116,6 +116,8 @@ pub struct Rebasing {
     pub iterations: usize,
     /// Its largest residual, relative to the largest target.
     pub residual: f64,
+    /// The wall time it took (s): what a reset costs, reported, never used.
+    pub seconds: f64,
 }
 
 /// A trigger that fired: the conversion of a point.

@@ -147,9 +147,10 @@ fn point_step(model: &Model, state: &State) -> (f64, usize) {
                 .and_then(|s| s.basis(i));
             let length = match (basis, model.rk.as_ref()) {
                 // A re-based point: the spacing of its neighbours at the reset (its support's
-                // thinnest semi-axis over c), stretched since.
+                // thinnest semi-axis over c), or the length its rows' gradients act over if
+                // shorter, stretched since.
                 (Some(b), Some(rk)) => {
-                    b.support.thinnest / rk.normalized_support
+                    (b.support.thinnest / rk.normalized_support).min(b.gradient_length)
                         * support_stretch(&(f * b.inverse), &b.support)
                 }
                 (None, Some(rk)) => model.point_length[i] * support_stretch(&f, &rk.support[i]),

@@ -95,10 +95,16 @@ pub fn elastic_model(mesh: Mesh, alpha: f64) -> Model {
 
 /// The internal force f_int after moving the reference configuration by `u` in one step.
 pub fn internal_force(model: &Model, u: &[Vec3]) -> Vec<Vec3> {
-    let mut state = State::new(model, vec![Vec3::zeros(); model.points()]).expect("initial state");
+    let state = State::new(model, vec![Vec3::zeros(); model.points()]).expect("initial state");
+    internal_force_from(model, &state, u)
+}
+
+/// The internal force f_int after moving the configuration of `base` by `u` in one step.
+pub fn internal_force_from(model: &Model, base: &State, u: &[Vec3]) -> Vec<Vec3> {
+    let mut state = base.clone();
     let dt = 1.0;
     for i in 0..model.points() {
-        state.motion.x[i] = model.mesh.nodes[i] + u[i];
+        state.motion.x[i] = base.motion.x[i] + u[i];
         state.motion.v[i] = u[i] / dt;
     }
     state.sync_coefficients(model).expect("coefficients");
@@ -108,6 +114,12 @@ pub fn internal_force(model: &Model, u: &[Vec3]) -> Vec<Vec3> {
 
 /// The stiffness K = ∂f_int/∂u at the reference configuration, by central differences.
 pub fn stiffness(model: &Model) -> nalgebra::DMatrix<f64> {
+    let state = State::new(model, vec![Vec3::zeros(); model.points()]).expect("initial state");
+    stiffness_at(model, &state)
+}
+
+/// The stiffness K = ∂f_int/∂u at the configuration of `base`, by central differences.
+pub fn stiffness_at(model: &Model, base: &State) -> nalgebra::DMatrix<f64> {
     let n = model.points();
     let (lo, hi) = model.mesh.bounds();
     let h = 1e-7 * (hi - lo).norm();
@@ -115,9 +127,9 @@ pub fn stiffness(model: &Model) -> nalgebra::DMatrix<f64> {
     let mut u = vec![Vec3::zeros(); n];
     for j in 0..3 * n {
         u[j / 3][j % 3] = h;
-        let plus = internal_force(model, &u);
+        let plus = internal_force_from(model, base, &u);
         u[j / 3][j % 3] = -h;
-        let minus = internal_force(model, &u);
+        let minus = internal_force_from(model, base, &u);
         u[j / 3][j % 3] = 0.0;
         for i in 0..n {
             for c in 0..3 {
@@ -174,6 +186,50 @@ pub fn modes(k: &nalgebra::DMatrix<f64>, mass: &[f64]) -> (Vec<f64>, nalgebra::D
     let values = order.iter().map(|&i| eig.eigenvalues[i]).collect();
     let vectors = nalgebra::DMatrix::from_fn(n, n, |r, c| eig.eigenvectors[(r, order[c])] * s[r]);
     (values, vectors)
+}
+
+/// No spurious low-energy modes (`docs/decisions.md#small-strain-study`) of the stiffness `k`
+/// of a free block of 4 × 4 × 4 nodes: its lowest ten non-rigid frequencies (stiffness on
+/// nodal values, lumped nodal masses `mass`) lie within 15 % of those of `reference`
+/// (2 × 2 × 2-Gauss FE on the same nodes and masses), and each of those modes has a reference
+/// shape: its Rayleigh quotient under the reference stiffness gives a frequency no more than
+/// 15 % above the top of the reference's lowest-ten band. A spurious (hourglass-like) mode is
+/// one the reference finds far stiffer than that. Counting zero eigenvalues alone misses
+/// unstabilized nodal integration, which passes that count and still has such soft modes.
+/// Returns the frequency ratios.
+pub fn assert_no_spurious_modes_of(
+    k: &nalgebra::DMatrix<f64>,
+    reference: &nalgebra::DMatrix<f64>,
+    mass: &[f64],
+    label: &str,
+) -> Vec<f64> {
+    let band = 6..16;
+    let (values, vectors) = modes(k, mass);
+    let (ref_values, _) = modes(reference, mass);
+    let band_top = ref_values[band.end - 1].sqrt();
+    let mut ratios = Vec::new();
+    for m in band {
+        let omega = values[m].sqrt();
+        let omega_ref = ref_values[m].sqrt();
+        let ratio = omega / omega_ref;
+        let phi = vectors.column(m);
+        let mass_norm: f64 = (0..phi.len()).map(|r| phi[r] * phi[r] * mass[r / 3]).sum();
+        let rayleigh = (phi.transpose() * reference * phi)[(0, 0)] / mass_norm;
+        let shape_ratio = rayleigh.sqrt() / band_top;
+        println!(
+            "{label} mode {m}: ω/ω_ref = {ratio:.3}, reference-stiffness frequency / band top = {shape_ratio:.3}"
+        );
+        assert!(
+            (ratio - 1.0).abs() < 0.15,
+            "{label}: mode {m}: ω/ω_ref = {ratio:.3}"
+        );
+        assert!(
+            shape_ratio < 1.15,
+            "{label}: mode {m}: {shape_ratio:.3} of the band top"
+        );
+        ratios.push(ratio);
+    }
+    ratios
 }
 
 /// A general linear map, small enough for the linear tests.
