@@ -16,7 +16,10 @@
 //! deletes an eroded element with its mass; here no mass leaves the model.) A point whose last
 //! living element dies is *freed*: free debris in the same way, since it has no domain left to
 //! carry stress in, and as an RK point it would otherwise still tie the pieces around it
-//! together through their kernels.
+//! together through their kernels. A point with R > 0 that has failed and whose deformation
+//! inverts (or whose links leave it too few neighbours for a linear basis, which makes its
+//! rows empty and its F zero) is freed the same way, during the force evaluation
+//! ([`BreakKind::Inverted`]); one that has not failed stays a numerical failure.
 //!
 //! # Crack tracking
 //!
@@ -161,6 +164,9 @@ pub struct FractureState {
     pub events: Vec<Break>,
     /// With crack tracking, every failed point and its crack normal, in order of failure.
     pub cracks: Vec<(usize, Vec3)>,
+    /// Points that became free debris during a force evaluation (failed points whose
+    /// deformation inverted), whose links the next evolution cuts.
+    pub pending: Vec<usize>,
 }
 
 /// A point that failed, eroded or was freed.
@@ -183,6 +189,8 @@ pub enum BreakKind {
     Eroded,
     /// Its last living element died: free debris.
     Freed,
+    /// It had failed and its deformation inverted: free debris.
+    Inverted,
 }
 
 impl std::fmt::Display for BreakKind {
@@ -191,6 +199,7 @@ impl std::fmt::Display for BreakKind {
             BreakKind::Failed => "fails",
             BreakKind::Eroded => "erodes (free debris)",
             BreakKind::Freed => "is freed (its last element died)",
+            BreakKind::Inverted => "is freed (it had failed and its deformation inverted)",
         })
     }
 }
@@ -205,6 +214,7 @@ impl FractureState {
             cut: BTreeSet::new(),
             events: Vec::new(),
             cracks: Vec::new(),
+            pending: Vec::new(),
         }
     }
 

@@ -843,7 +843,7 @@ pub fn smoothed_rows(
                     &mut candidates,
                 );
                 for fp in face_points {
-                    coupled_values(
+                    let found = coupled_values(
                         neighbours.as_ref(),
                         scale,
                         &candidates,
@@ -857,7 +857,20 @@ pub fn smoothed_rows(
                                     fp.normal_area * f;
                             }
                         },
-                    )?;
+                    );
+                    match found {
+                        // A failed point left with too few linked neighbours for a linear
+                        // basis: empty rows, so that it measures F = 0 and becomes free
+                        // debris in the force evaluation (crate::solver).
+                        Err(_) if links.is_some_and(|l| l.failed[i]) => {
+                            return Ok(PointRows {
+                                cells: vec![Vec::new(); adjacent.len()],
+                                cell_images: vec![Vec::new(); adjacent.len()],
+                                ..PointRows::default()
+                            });
+                        }
+                        other => other?,
+                    }
                 }
                 for (&key, g) in &cell {
                     *point.entry(key).or_insert_with(Vec3::zeros) += *g;

@@ -193,3 +193,74 @@ fn erosion_spares_rk_points() {
     );
     assert_eq!(rk, 0);
 }
+
+/// Failed RK points whose deformation inverts become free debris and the run goes on: in the
+/// `rk` bar of `bar-pull-apart` at rest, the nodes within 1.2 spacings of the bar's centre
+/// are turned inside out (x = c − (X − c)) and the points within 4 spacings marked failed.
+/// The force evaluation succeeds; some points became free debris (`Inverted` breaks), every
+/// one of them failed, with no stress; 20 steps later (points left with too few linked
+/// neighbours become debris the same way) their links are cut, the body's momentum (zero) is
+/// kept to 1e-10 of Σ m |v|, and every force is finite. Not failed, the same points stop the evaluation
+/// with an inverted point.
+#[test]
+fn failed_rk_points_that_invert_become_debris() {
+    let sets = ["method=\"rk\"".to_string()];
+    let loaded = scenario::load("bar-pull-apart", &sets).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    state.motion.v.iter_mut().for_each(|v| *v = Vec3::zeros());
+    let (lo, hi) = model.mesh.bounds();
+    let centre = 0.5 * (lo + hi);
+    let spacing = (hi.x - lo.x) / 40.0;
+    let distance = |k: usize| (model.mesh.nodes[k] - centre).norm() / spacing;
+    for k in 0..model.points() {
+        if distance(k) < 1.2 {
+            state.motion.x[k] = 2.0 * centre - model.mesh.nodes[k];
+        }
+    }
+    state.sync_coefficients(&model).unwrap();
+    let mut intact = state.clone();
+    let error = kcview::solver::compute_forces(&model, &mut intact, 0.0).unwrap_err();
+    assert!(
+        matches!(error, kcview::solver::Failure::InvertedPoint { .. }),
+        "{error}"
+    );
+    let failed: Vec<usize> = (0..model.points()).filter(|&k| distance(k) < 4.0).collect();
+    for &k in &failed {
+        state.fracture.as_mut().unwrap().failed[k] = true;
+    }
+    kcview::solver::compute_forces(&model, &mut state, 0.0).unwrap();
+    let fracture = state.fracture.as_ref().unwrap();
+    let debris: Vec<usize> = fracture
+        .events
+        .iter()
+        .filter(|b| b.kind == kcview::fracture::BreakKind::Inverted)
+        .map(|b| b.point)
+        .collect();
+    println!(
+        "{} points failed, {} became debris",
+        failed.len(),
+        debris.len()
+    );
+    assert!(!debris.is_empty());
+    for &k in &debris {
+        assert!(fracture.failed[k] && fracture.eroded[k]);
+        assert_eq!(state.points.stress[k], kcview::Mat3::zeros());
+    }
+    for _ in 0..20 {
+        kcview::solver::step(&model, &mut state).unwrap();
+    }
+    let fracture = state.fracture.as_ref().unwrap();
+    for &k in &debris {
+        assert!((0..model.points()).all(|j| !fracture.linked(k, j)));
+    }
+    assert!(state
+        .motion
+        .force
+        .iter()
+        .all(|f| f.iter().all(|c| c.is_finite())));
+    let (p, scale) = momentum(&model, &state, 0..model.points());
+    assert!(
+        p.norm() <= 1e-10 * scale.max(f64::MIN_POSITIVE),
+        "momentum {p:?} of {scale:e}"
+    );
+}

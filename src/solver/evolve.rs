@@ -244,6 +244,7 @@ fn break_links(model: &Model, state: &mut State) -> Vec<usize> {
     let points = &mut state.points;
     // Points whose links may all change: failed, eroded or freed this step.
     let mut broken = fail_and_erode(fracture, &mut points.stress, &news, time);
+    broken.append(&mut fracture.pending);
     let map = state.approximation.rk_map();
     let mut touched = match criteria.link_stretch {
         Some(limit) => cut_stretched(model, fracture, &state.motion.x, map, limit),

@@ -27,6 +27,7 @@ use crate::{Mat3, Vec3};
 /// the net forces at the current positions.
 pub fn compute_forces(model: &Model, state: &mut State, dt: f64) -> Result<(), Failure> {
     update_points(model, state, dt);
+    free_inverted_debris(model, state);
     check_inverted(state)?;
     external_forces(model, state);
     gather_forces(model, state)
@@ -344,6 +345,43 @@ impl PointUpdate<'_> {
 
 /// The first point (in index order) whose deformation gradient is not invertible, as a
 /// failure.
+/// A point with R > 0 that has failed and whose deformation inverted can no longer be
+/// represented: it becomes free debris (`crate::fracture`), its mass and momentum kept, with
+/// no stress and no force from this evaluation on; the next evolution cuts its links. An FE
+/// point, or one that has not failed, stays inverted: a numerical failure.
+fn free_inverted_debris(model: &Model, state: &mut State) {
+    let Some(fracture) = &mut state.fracture else {
+        return;
+    };
+    let coupling = &state.conversion.coupling;
+    let points = &mut state.points;
+    let ni = state.approximation.integration(model);
+    for i in 0..model.points() {
+        if points.work[i].inverted.is_none()
+            || !fracture.failed[i]
+            || fracture.eroded[i]
+            || coupling[i] == 0.0
+        {
+            continue;
+        }
+        fracture.eroded[i] = true;
+        fracture.pending.push(i);
+        fracture.events.push(crate::fracture::Break {
+            time: state.clock.time,
+            point: i,
+            kind: crate::fracture::BreakKind::Inverted,
+        });
+        let work = &mut points.work[i];
+        work.inverted = None;
+        work.tensor = Mat3::zeros();
+        points.stress[i] = Mat3::zeros();
+        for k in ni.subcell_offsets[i]..ni.subcell_offsets[i + 1] {
+            points.subcell_tensor[k] = Mat3::zeros();
+            points.subcell_stress[k] = Mat3::zeros();
+        }
+    }
+}
+
 fn check_inverted(state: &State) -> Result<(), Failure> {
     let work = &state.points.work;
     let Some(node) = work.par_iter().position_first(|w| w.inverted.is_some()) else {
