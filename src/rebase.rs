@@ -54,7 +54,8 @@ use crate::{Mat3, Vec3};
 pub type Column = (usize, u8);
 
 /// Default tolerance on the logarithmic principal stretch since a point's last basis
-/// (`solver.rebase_strain`; not yet chosen by measurement, `docs/decisions.md#rebasing`).
+/// (`solver.rebase_strain`): a basis carried through 0.55 still keeps a block's lowest modes
+/// within 15 % of Gauss FE, through 1.2 it does not (`docs/decisions.md#rebasing`).
 pub const DEFAULT_STRAIN: f64 = 0.4;
 
 /// The share of the stabilization α that a re-based point's stress-point sub-cells carry: a
