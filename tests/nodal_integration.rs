@@ -186,14 +186,7 @@ fn rk_galerkin_patch_test() {
 /// coupling field, to 1e-10 of the largest.
 fn assert_coupled_galerkin(model: &kcview::solver::Model, label: &str) {
     let (internal, piola) = linear_field_forces(model);
-    let rk = model.rk.as_ref().unwrap();
-    let boundary: Vec<Vec3> =
-        kcview::rk::boundary_integrals(&model.mesh, &rk.support, Some(&rk.coupling))
-            .unwrap()
-            .iter()
-            .map(|b| piola * b)
-            .collect();
-    assert_galerkin(&internal, &boundary, label);
+    assert_galerkin(&internal, &boundary_forces(model, piola), label);
 }
 
 /// A free 4 × 4 × 4-node RK block has exactly six zero-energy modes (|λ| < 1e-8 λ_max), the

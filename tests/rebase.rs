@@ -63,13 +63,7 @@ fn assert_patch_tests_after_reset(model: &Model, label: &str) {
     assert_uniform(&state, expected, expected.norm(), label);
     let sigma0 = state.points.stress[0];
     let piola = expected.determinant() * sigma0 * expected.try_inverse().unwrap().transpose();
-    let rk = model.rk.as_ref().unwrap();
-    let boundary: Vec<Vec3> =
-        kcview::rk::boundary_integrals(&model.mesh, &rk.support, Some(&rk.coupling))
-            .unwrap()
-            .iter()
-            .map(|b| piola * b)
-            .collect();
+    let boundary = boundary_forces(model, piola);
     let mut nodal = vec![Vec3::zeros(); model.points()];
     before.solve_transposed(&boundary, &mut nodal).unwrap();
     let scale = nodal.iter().map(|f| f.norm()).fold(0.0, f64::max);
@@ -390,11 +384,6 @@ fn the_rebased_rk_taylor_bar_completes_and_records_its_resets() {
         "{:?}",
         s.outcome
     );
-    assert!(
-        s.max_balance_error < 0.01,
-        "energy balance error {:e}",
-        s.max_balance_error
-    );
     let (steps, resets, seconds) = s.rebasing.unwrap();
     println!(
         "re-based: {steps} re-basing steps, {resets} point resets, {:.1} µs per point",
@@ -418,14 +407,7 @@ fn the_rebased_rk_taylor_bar_completes_and_records_its_resets() {
         length * 1e3,
         radius * 1e3
     );
-    assert!(
-        (length / 21.4e-3 - 1.0).abs() < 0.03,
-        "final length {length}"
-    );
-    assert!(
-        (radius / 7.0e-3 - 1.0).abs() < 0.06,
-        "footprint radius {radius}"
-    );
+    assert_rk_taylor_bar_bands(length, radius, s.max_balance_error);
     let events = &read.texts["/events"];
     assert_eq!(
         events
@@ -434,9 +416,8 @@ fn the_rebased_rk_taylor_bar_completes_and_records_its_resets() {
             .count(),
         steps
     );
-    let last = &read.frames.last().unwrap().fields["resets"];
     assert!(
-        last.iter().all(|&r| r >= 1.0),
+        last.fields["resets"].iter().all(|&r| r >= 1.0),
         "every point of the rod is re-based"
     );
 }

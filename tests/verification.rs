@@ -144,17 +144,7 @@ fn taylor_bar(overrides: &[&str]) -> (f64, f64, f64) {
 #[test]
 fn taylor_bar_final_shape() {
     let (length, radius, error) = taylor_bar(&[]);
-    assert!(
-        (length / 21.4e-3 - 1.0).abs() < 0.02,
-        "final length {} mm",
-        length * 1e3
-    );
-    assert!(
-        (radius / 7.0e-3 - 1.0).abs() < 0.05,
-        "mushroom radius {} mm",
-        radius * 1e3
-    );
-    assert!(error < 0.01, "energy balance error {error:e}");
+    common::assert_taylor_bar_bands(length, radius, error, (0.02, 0.05));
 }
 
 /// RK Taylor bar: final length 21.4 mm ± 3 % and mushroom radius 7.0 mm ± 6 %, energy
@@ -169,17 +159,7 @@ fn rk_taylor_bar_final_shape() {
         "mesh.radial_divisions=6",
         "mesh.axial_divisions=60",
     ]);
-    assert!(
-        (length / 21.4e-3 - 1.0).abs() < 0.03,
-        "final length {} mm",
-        length * 1e3
-    );
-    assert!(
-        (radius / 7.0e-3 - 1.0).abs() < 0.06,
-        "mushroom radius {} mm",
-        radius * 1e3
-    );
-    assert!(error < 0.01, "energy balance error {error:e}");
+    common::assert_rk_taylor_bar_bands(length, radius, error);
 }
 
 /// Re-based RK Taylor bar (`solver.rebase = true`, the default tolerance): the bands of
@@ -195,17 +175,7 @@ fn rebased_rk_taylor_bar_final_shape() {
         "mesh.axial_divisions=60",
         "solver.rebase=true",
     ]);
-    assert!(
-        (length / 21.4e-3 - 1.0).abs() < 0.03,
-        "final length {} mm",
-        length * 1e3
-    );
-    assert!(
-        (radius / 7.0e-3 - 1.0).abs() < 0.06,
-        "mushroom radius {} mm",
-        radius * 1e3
-    );
-    assert!(error < 0.01, "energy balance error {error:e}");
+    common::assert_rk_taylor_bar_bands(length, radius, error);
 }
 
 /// Objectivity: a block carrying a uniform stress σ₀ turned rigidly by 90° about a skew axis
@@ -241,12 +211,7 @@ fn rigid_rotation_creates_no_stress() {
         let err = (state.points.stress[i] - expected).norm() / sigma0.norm();
         assert!(err < 1e-8, "point {i}: error {err:e}");
     }
-    let tau = state
-        .points
-        .subcell_stress
-        .iter()
-        .map(|t| t.norm())
-        .fold(0.0, f64::max);
+    let tau = common::largest_stabilization_stress(&state);
     assert!(
         tau < 1e-8 * sigma0.norm(),
         "stabilization stress {tau:e} Pa"

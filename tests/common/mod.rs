@@ -248,16 +248,55 @@ pub fn assert_uniform(state: &State, expected: Mat3, scale: f64, label: &str) {
         let s_err = (state.points.stress[i] - sigma0).norm() / sigma0.norm();
         assert!(s_err < 1e-10, "{label}: point {i}: stress error {s_err:e}");
     }
-    let tau = state
-        .points
-        .subcell_stress
-        .iter()
-        .map(|t| t.norm())
-        .fold(0.0, f64::max);
+    let tau = largest_stabilization_stress(state);
     assert!(
         tau < 1e-10 * sigma0.norm(),
         "{label}: stabilization stress {tau:e}"
     );
+}
+
+/// The largest norm of a sub-cell stabilization stress (Pa).
+pub fn largest_stabilization_stress(state: &State) -> f64 {
+    state
+        .points
+        .subcell_stress
+        .iter()
+        .map(|t| t.norm())
+        .fold(0.0, f64::max)
+}
+
+/// P ∮_∂Ω Φ_J n dA for every node J, Φ_J the coupled functions of the RK model's coupling
+/// field: the nodal forces of the uniform first Piola–Kirchhoff stress P in the Galerkin
+/// patch test.
+pub fn boundary_forces(model: &Model, piola: Mat3) -> Vec<Vec3> {
+    let rk = model.rk.as_ref().expect("an RK or coupled model");
+    kcview::rk::boundary_integrals(&model.mesh, &rk.support, Some(&rk.coupling))
+        .expect("boundary integrals")
+        .iter()
+        .map(|b| piola * b)
+        .collect()
+}
+
+/// The Taylor bar against the published final length 21.4 mm (21.26–21.66) and mushroom
+/// radius 7.0 mm (6.9–7.2), within the relative bands `(length_band, radius_band)`, and an
+/// energy balance error below 1 % (lengths in m).
+pub fn assert_taylor_bar_bands(length: f64, radius: f64, error: f64, bands: (f64, f64)) {
+    assert!(
+        (length / 21.4e-3 - 1.0).abs() < bands.0,
+        "final length {} mm",
+        length * 1e3
+    );
+    assert!(
+        (radius / 7.0e-3 - 1.0).abs() < bands.1,
+        "mushroom radius {} mm",
+        radius * 1e3
+    );
+    assert!(error < 0.01, "energy balance error {error:e}");
+}
+
+/// [`assert_taylor_bar_bands`] with the RK Taylor bar's bands, ± 3 % and ± 6 %.
+pub fn assert_rk_taylor_bar_bands(length: f64, radius: f64, error: f64) {
+    assert_taylor_bar_bands(length, radius, error, (0.03, 0.06));
 }
 
 /// Runs a loaded scenario to its end without recording, sampling every step; calls
