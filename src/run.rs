@@ -143,6 +143,8 @@ pub struct RunSummary {
     pub steps: u64,
     /// Simulated time reached (s).
     pub time: f64,
+    /// The first time step (s), the smallest (s) and the time it was chosen at (s).
+    pub time_steps: (f64, f64, f64),
     /// Points (= nodes).
     pub points: usize,
     /// Wall-clock time of the step loop (s).
@@ -427,6 +429,11 @@ fn summary(
         projectiles: state.contact.projectiles.clone(),
         steps,
         time: state.clock.time,
+        time_steps: (
+            state.clock.dt_first,
+            state.clock.dt_smallest.0,
+            state.clock.dt_smallest.1,
+        ),
         points: model.points(),
         wall_seconds: run.wall_seconds,
         energies: state.energies(model),
@@ -590,6 +597,12 @@ impl std::fmt::Display for RunSummary {
             s.wall_seconds,
             s.node_cycles_per_second(),
             1e6 / s.node_cycles_per_second().max(1e-30)
+        )?;
+        let (first, smallest, at) = s.time_steps;
+        writeln!(
+            f,
+            "  time step: first {first:.3e} s, smallest {smallest:.3e} s ({:.3} of the first) at t = {at:.4e} s",
+            smallest / first
         )?;
         writeln!(f,
             "  energy (J): kinetic {:.4}  internal {:.4}  stabilization {:.4}  viscous {:.4}  contact {:.4}  external work {:.4}",

@@ -278,7 +278,7 @@ impl Loaded {
             bulk_quadratic: s.solver.bulk_viscosity_quadratic,
             stabilization: s.solver.stabilization,
             end_time: s.end_time,
-            ..Controls::default()
+            min_time_step_ratio: s.solver.min_time_step_ratio,
         }
     }
 

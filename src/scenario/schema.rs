@@ -195,6 +195,9 @@ pub struct SolverSection {
     pub bulk_viscosity_quadratic: f64,
     /// Stabilization factor α of the nodal integration (default 1.0).
     pub stabilization: f64,
+    /// A stable step below this fraction of the first step ends the run as a time-step
+    /// collapse (default [`crate::solver::MIN_TIME_STEP_RATIO`]).
+    pub min_time_step_ratio: f64,
     /// Normalized RK support c: a kernel reaches c times the local nodal spacing along each
     /// axis (default [`crate::rk::DEFAULT_SUPPORT`]); used by RK points.
     pub rk_support: f64,
@@ -215,6 +218,7 @@ impl Default for SolverSection {
             bulk_viscosity_linear: c.bulk_linear,
             bulk_viscosity_quadratic: c.bulk_quadratic,
             stabilization: c.stabilization,
+            min_time_step_ratio: c.min_time_step_ratio,
             rk_support: crate::rk::DEFAULT_SUPPORT,
             rebase: false,
             rebase_strain: crate::rebase::DEFAULT_STRAIN,

@@ -136,6 +136,15 @@ fn solver(sv: &SolverSection, file: &str) -> Result<(), ScenarioError> {
             ),
         );
     }
+    if !(sv.min_time_step_ratio > 0.0 && sv.min_time_step_ratio < 1.0) {
+        return bad(
+            "solver.min_time_step_ratio",
+            format!(
+                "must be in (0, 1) (a fraction of the first time step), got {}",
+                sv.min_time_step_ratio
+            ),
+        );
+    }
     if !(1.0..=3.0).contains(&sv.rk_support) {
         return bad(
             "solver.rk_support",

@@ -78,3 +78,31 @@ pub enum Failure {
         limit: f64,
     },
 }
+
+impl Failure {
+    /// The cause in a few words, for tables: "inverted element", "time-step collapse", ….
+    pub fn cause(&self) -> &'static str {
+        match self {
+            Failure::InvertedElement { .. } => "inverted element",
+            Failure::InvertedPoint { .. } => "inverted point",
+            Failure::RkSupport { .. } => "RK support",
+            Failure::Transform { .. } => "RK nodal-value solve",
+            Failure::NonFinite { .. } => "non-finite value",
+            Failure::NoTimeStep { .. } => "no time step",
+            Failure::TimeStepCollapse { .. } => "time-step collapse",
+        }
+    }
+
+    /// The simulated time of the failure (s); 0 for a model that could not start.
+    pub fn time(&self) -> f64 {
+        match self {
+            Failure::InvertedElement { time, .. }
+            | Failure::InvertedPoint { time, .. }
+            | Failure::RkSupport { time, .. }
+            | Failure::Transform { time, .. }
+            | Failure::NonFinite { time, .. }
+            | Failure::TimeStepCollapse { time, .. } => *time,
+            Failure::NoTimeStep { .. } => 0.0,
+        }
+    }
+}

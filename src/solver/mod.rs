@@ -43,7 +43,7 @@ pub mod time_step;
 pub use energy::{fixed_sum, BalanceMonitor, Energies, EnergyLedger};
 pub use failure::Failure;
 pub use forces::compute_forces;
-pub use model::{Controls, Model, RkSpace};
+pub use model::{Controls, Model, RkSpace, MIN_TIME_STEP_RATIO};
 pub use state::{
     Approximation, Clock, Coefficients, ContactOutputs, Conversion, ConversionState,
     MaterialPoints, Motion, PointWork, Rebasing, SolveIterations, State, Works,

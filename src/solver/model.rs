@@ -22,9 +22,19 @@ pub struct Controls {
     pub stabilization: f64,
     /// End time of the run (s).
     pub end_time: f64,
-    /// A step below this fraction of the first step is a collapse (default 1e-3).
+    /// A stable step below this fraction of the first step ends the run as a time-step
+    /// collapse (default [`MIN_TIME_STEP_RATIO`]).
     pub min_time_step_ratio: f64,
 }
+
+/// The default collapse limit: a run ends when its stable step falls below 1/100 of its first
+/// step, the same limit for every method (LS-DYNA's DTMIN of `*CONTROL_TERMINATION` is this
+/// ratio). A step is h/c: a hundredfold fall needs an element or support crushed a hundredfold
+/// at unchanged wave speed, well past the compaction of concrete or the stiffening of a metal
+/// under shock, which move c by a factor of two or three; and a run held at the limit costs a
+/// hundred times its planned steps, which bounds a crawling run. The choice and the outcomes
+/// at twice and half the limit: `docs/decisions.md#time-step-collapse`.
+pub const MIN_TIME_STEP_RATIO: f64 = 1e-2;
 
 impl Default for Controls {
     fn default() -> Self {
@@ -34,7 +44,7 @@ impl Default for Controls {
             bulk_quadratic: 1.5,
             stabilization: 1.0,
             end_time: 0.0,
-            min_time_step_ratio: 1e-3,
+            min_time_step_ratio: MIN_TIME_STEP_RATIO,
         }
     }
 }

@@ -47,6 +47,8 @@ pub struct Clock {
     pub dt_prev: f64,
     /// The first time step, the reference for collapse (s).
     pub dt_first: f64,
+    /// The smallest step taken so far (s), and the time at which it was chosen (s).
+    pub dt_smallest: (f64, f64),
     /// The element or RK point that set the current time step.
     pub limiter: Limiter,
 }
@@ -259,6 +261,7 @@ impl State {
                 dt: 0.0,
                 dt_prev: 0.0,
                 dt_first: 0.0,
+                dt_smallest: (f64::INFINITY, 0.0),
                 limiter: Limiter::Element(0),
             },
             motion: Motion {
@@ -332,6 +335,7 @@ impl State {
         }
         state.clock.dt = dt;
         state.clock.dt_first = dt;
+        state.clock.dt_smallest = (dt, 0.0);
         state.clock.limiter = limiter;
         state.energy.initial = state.energies(model).total();
         Ok(state)

@@ -165,5 +165,8 @@ fn next_time_step(model: &Model, state: &mut State) -> Result<(), Failure> {
     clock.dt_prev = clock.dt;
     clock.dt = dt_new;
     clock.limiter = limiter;
+    if dt_new < clock.dt_smallest.0 {
+        clock.dt_smallest = (dt_new, clock.time);
+    }
     Ok(())
 }
