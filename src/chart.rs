@@ -31,6 +31,8 @@ pub enum Style {
     Markers,
     /// Small dots only: a scatter of many points.
     Dots,
+    /// Large dots only: a few points that a line would wrongly join.
+    Scatter,
 }
 
 /// One panel: a title, axis labels and its curves.
@@ -46,6 +48,9 @@ pub struct Panel {
     pub series: Vec<Series>,
     /// A logarithmic x axis (its values must be positive).
     pub log_x: bool,
+    /// Names of the rows y = 1, 2, …, shown on the y axis instead of numbers (empty: a
+    /// numeric axis).
+    pub y_names: Vec<String>,
 }
 
 /// Why a chart could not be drawn.
@@ -110,7 +115,12 @@ fn draw_panel(
         };
         (a - d, b + d)
     };
-    let (y0, y1) = pad(y0, y1);
+    let (y0, y1) = if panel.y_names.is_empty() {
+        pad(y0, y1)
+    } else {
+        // A row's height of room above the top row, where the legend goes.
+        (0.5, panel.y_names.len() as f64 + 1.5)
+    };
     if panel.log_x {
         // A tenth of a decade of room each side (x0 is positive: only positive x are drawn).
         let (x0, x1) = if x0 <= x1 { (x0, x1) } else { (1.0, 10.0) };
@@ -140,17 +150,27 @@ where
         .caption(&panel.title, (FONT, 22))
         .margin(12)
         .x_label_area_size(44)
-        .y_label_area_size(70)
+        .y_label_area_size(if panel.y_names.is_empty() { 70 } else { 200 })
         .build_cartesian_2d(x, y)
         .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc(&panel.x_label)
+    let name = |y: &f64| {
+        let k = y.round();
+        match panel.y_names.get((k as usize).wrapping_sub(1)) {
+            Some(name) if (y - k).abs() < 1e-6 => name.clone(),
+            _ => String::new(),
+        }
+    };
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(&panel.x_label)
         .y_desc(&panel.y_label)
         .label_style((FONT, 15))
-        .axis_desc_style((FONT, 17))
-        .draw()
-        .map_err(|e| e.to_string())?;
+        .axis_desc_style((FONT, 17));
+    if !panel.y_names.is_empty() {
+        // Ticks every half row from 0.5 to n + 1.5: the whole rows carry the names.
+        mesh.y_labels(2 * panel.y_names.len() + 3)
+            .y_label_formatter(&name);
+    }
+    mesh.draw().map_err(|e| e.to_string())?;
     let finite = |s: &Series| {
         s.points
             .iter()
@@ -170,6 +190,8 @@ where
         };
         let drawn = if s.style == Style::Dots {
             chart.draw_series(dots(2))
+        } else if s.style == Style::Scatter {
+            chart.draw_series(dots(7))
         } else {
             chart.draw_series(LineSeries::new(finite(s), color.stroke_width(2)))
         }
@@ -186,6 +208,11 @@ where
     if panel.series.len() > 1 || panel.series.iter().any(|s| !s.label.is_empty()) {
         chart
             .configure_series_labels()
+            .position(if panel.y_names.is_empty() {
+                SeriesLabelPosition::MiddleRight
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .label_font((FONT, 15))

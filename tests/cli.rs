@@ -679,3 +679,71 @@ fn bad_symmetry_planes_are_refused() {
         "{err}"
     );
 }
+
+/// `--unset` removes a section or a field: without its `[fracture]` the slab checks, a removed
+/// field the scene needs is named by the validation, and a field that is not there is refused
+/// with its key; the collapse limit of the time step must be a fraction in (0, 1).
+#[test]
+fn unset_removes_fields_and_the_collapse_limit_is_checked() {
+    let (code, out, err) = kcview(&["check", "slab-perforation", "--unset", "fracture"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("--unset fracture: valid ("), "{out}");
+    let (code, _, err) = kcview(&["check", "slab-perforation", "--unset", "trigger"]);
+    assert_clean_failure(code, &err);
+    assert!(err.contains("trigger"), "{err}");
+    for key in ["fracture.nothing", "nothing", "mesh.size.x"] {
+        let (code, _, err) = kcview(&["check", "slab-perforation", "--unset", key]);
+        assert_clean_failure(code, &err);
+        assert!(err.contains("--unset") && err.contains(key), "{key}: {err}");
+    }
+    for ratio in ["0", "1", "-0.1"] {
+        let set = format!("solver.min_time_step_ratio={ratio}");
+        let (code, _, err) = kcview(&["check", "taylor-bar", "--set", &set]);
+        assert_clean_failure(code, &err);
+        assert!(
+            err.contains("solver.min_time_step_ratio: must be in (0, 1)"),
+            "{ratio}: {err}"
+        );
+    }
+}
+
+/// `kcview study stability` writes one row per striking velocity and treatment and the chart
+/// (here the coarse slab at one velocity in two treatments, the plain fe run failing and the
+/// coupled one completing); the method and the fracture criteria are the study's to set.
+#[test]
+fn the_stability_study_writes_its_table_and_chart() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("stability.csv");
+    let (code, out, err) = kcview(&[
+        "study",
+        "stability",
+        "--velocities",
+        "749",
+        "--treatments",
+        "fe-plain,coupled",
+        "--set",
+        "mesh.divisions=[12,12,15]",
+        "-o",
+        &csv.display().to_string(),
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let table = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<&str> = table.lines().collect();
+    assert_eq!(rows.len(), 3, "{table}");
+    assert!(rows[0].starts_with("striking_m_s,treatment,completed,failure"));
+    assert!(
+        rows[1].starts_with("749,fe-plain,false,inverted point,"),
+        "{table}"
+    );
+    assert!(rows[2].starts_with("749,coupled,true,,,"), "{table}");
+    assert!(rows[2].contains(",615,"), "{table}");
+    assert!(dir.path().join("stability.png").exists());
+    for set in ["method=\"rk\"", "fracture.erosion_plastic_strain=1"] {
+        let (code, _, err) = kcview(&["study", "stability", "--set", set]);
+        assert_clean_failure(code, &err);
+        assert!(err.contains("the study sets this itself"), "{set}: {err}");
+    }
+    let (code, _, err) = kcview(&["study", "stability", "--unset", "fracture"]);
+    assert_clean_failure(code, &err);
+    assert!(err.contains("the study sets this itself"), "{err}");
+}

@@ -1,6 +1,8 @@
 //! Stability where methods fail. A run that tangles stops and says where, when and why, with
 //! the recording up to that point intact; and the `taylor-bar-600` crush (the copper rod at
-//! 600 m/s) completes in fe and in coupled mode with an energy balance error below 3 %.
+//! 600 m/s) completes in fe and in coupled mode with an energy balance error below 3 %; and on
+//! the penetration scenes (the concrete slab, the steel plate) fe without fracture tangles where
+//! coupled completes.
 
 mod common;
 
@@ -10,6 +12,7 @@ use kcview::record;
 use kcview::run::{self, Outcome};
 use kcview::scenario;
 use kcview::solver::Failure;
+use kcview::study;
 
 /// Runs the built-in scenario `name` with the overrides `sets` on 2 threads, recording to
 /// `output`.
@@ -102,4 +105,135 @@ fn fe_completes_the_crush_at_600_m_s() {
 #[ignore = "7 minutes on 2 cores"]
 fn coupled_converts_the_distorted_region_and_completes() {
     assert_completes("method=\"coupled\"");
+}
+
+/// The slab of `slab-perforation` struck at `velocity` in `treatment`, with `sets`, on 2
+/// threads.
+fn slab(treatment: study::Treatment, velocity: f64, sets: &[&str]) -> study::SlabRun {
+    let mut overrides = treatment.overrides();
+    overrides.extend(sets.iter().map(|s| s.to_string()));
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    study::slab_run(velocity, 2, &overrides, &stop).unwrap()
+}
+
+/// The penetration scene at the 749 m/s of Hanchak's shot 1-0054 (measured residual velocity
+/// 615 m/s), on the mesh `sets` gives: FE as users know it, without failure and erosion,
+/// ends with a typed numerical failure (an inversion, or the step's collapse below 1/100 of
+/// the first) before the projectile is through; coupled completes the perforation, the
+/// fragments' masses add up to the body's to 1e-12 and the energy balance error stays below
+/// 2 %; FE with erosion completes too, by turning crushed material into stress-free debris.
+/// Returns the residual velocities of fe with erosion and of coupled.
+fn assert_fe_tangles_where_coupled_completes(sets: &[&str]) -> (f64, f64) {
+    let plain = slab(study::Treatment::FePlain, 749.0, sets);
+    let (cause, time) = plain
+        .failure
+        .unwrap_or_else(|| panic!("fe without fracture did not fail: {plain}"));
+    assert!(
+        ["inverted point", "inverted element", "time-step collapse"].contains(&cause),
+        "{plain}"
+    );
+    assert!(!plain.perforated && time > 0.0, "{plain}");
+    let coupled = slab(study::Treatment::Coupled, 749.0, sets);
+    assert!(
+        coupled.failure.is_none() && coupled.decided && coupled.perforated,
+        "{coupled}"
+    );
+    assert!((coupled.mass_kept - 1.0).abs() < 1e-12, "{coupled}");
+    assert!(coupled.energy_error < 0.02, "{coupled}");
+    let eroded = slab(study::Treatment::FeErosion, 749.0, sets);
+    assert!(
+        eroded.failure.is_none() && eroded.perforated && eroded.free_mass > 0.0,
+        "{eroded}"
+    );
+    eprintln!("fe without fracture: {plain}\nfe with erosion: {eroded}\ncoupled: {coupled}");
+    (eroded.residual, coupled.residual)
+}
+
+/// The penetration scene, coarse (12 × 12 × 15 elements; measured: fe without fracture
+/// inverts at 216 µs, fe with erosion perforates at 617 m/s, coupled at 610 m/s).
+#[test]
+fn the_slab_tangles_fe_without_fracture_and_coupled_perforates_it() {
+    assert_fe_tangles_where_coupled_completes(&["mesh.divisions=[12,12,15]"]);
+}
+
+/// The penetration scene at the scene's own resolution (24 × 24 × 30 elements). The residual
+/// velocities beside the shot's 615 m/s are printed, not asserted: the slab's residual
+/// velocity against the experiment is the slab study's (`kcview study slab`). Its three
+/// runs took 746 s, 108 s and 70 s on 1 thread (about 10 minutes on 2 cores); run it with
+/// `cargo test --release --test stability -- --ignored`.
+#[test]
+#[ignore = "about 10 minutes on 2 cores"]
+fn the_full_slab_tangles_fe_without_fracture_and_coupled_perforates_it() {
+    let (eroded, coupled) = assert_fe_tangles_where_coupled_completes(&[]);
+    eprintln!("residual velocity against 615 m/s measured: fe with erosion {eroded:.0} m/s, coupled {coupled:.0} m/s");
+}
+
+/// The built-in `plate-punch` (a rigid ogive through a plate of 4340 steel at 800 m/s) in
+/// `treatment`, with `sets`, on 2 threads, without a recording: the summary's outcome, the
+/// mass of all fragments over the body's, the energy balance error and the projectile's tip
+/// along its axis at the end (m; the plate spans 0 to 10 mm).
+fn plate(treatment: study::Treatment, sets: &[&str]) -> (Outcome, f64, f64, f64) {
+    let mut overrides = treatment.overrides();
+    overrides.extend(sets.iter().map(|s| s.to_string()));
+    let loaded = scenario::load("plate-punch", &overrides).unwrap();
+    let done = run::run_unrecorded(&loaded, 2, |_, _, _| true).unwrap();
+    let (model, state) = (&done.model, &done.state);
+    let body: f64 = model.mass.iter().sum();
+    let kept: f64 = state.fragments(model).list.iter().map(|f| f.mass).sum();
+    let tip = state.contact.projectiles[0].tip.z;
+    (done.outcome, kept / body, done.max_balance_error, tip)
+}
+
+/// The length of the ogive's nose in `plate-punch` (m): d √(CRH − ¼), d = 12.7 mm, CRH 3.
+const PLATE_NOSE: f64 = 12.7e-3 * 1.6583123951777;
+
+/// The metal scene of the contrast on the mesh `sets` gives: fe without failure and erosion
+/// inverts under the nose before the projectile is through (its tip less than a nose length
+/// past the back face at z = 0); fe with erosion and coupled complete with the projectile
+/// through, the fragments' masses adding up to the body's to 1e-12 and the energy balance
+/// error below 2 %.
+fn assert_the_plate_tangles_fe_without_fracture(sets: &[&str]) {
+    let (outcome, _, _, tip) = plate(study::Treatment::FePlain, sets);
+    assert!(
+        matches!(
+            outcome,
+            Outcome::Failed(Failure::InvertedPoint { .. } | Failure::InvertedElement { .. })
+        ),
+        "{outcome:?}"
+    );
+    assert!(
+        tip > -PLATE_NOSE,
+        "tip at {tip:e} m: through before the failure"
+    );
+    for treatment in [study::Treatment::FeErosion, study::Treatment::Coupled] {
+        let (outcome, kept, energy, tip) = plate(treatment, sets);
+        let name = treatment.name();
+        assert!(matches!(outcome, Outcome::Completed), "{name}: {outcome:?}");
+        assert!((kept - 1.0).abs() < 1e-12, "{name}: mass kept {kept}");
+        assert!(energy < 0.02, "{name}: energy balance error {energy:e}");
+        assert!(tip < -PLATE_NOSE, "{name}: tip at {tip:e} m");
+    }
+}
+
+/// The plate coarse (14 × 14 × 6 elements; measured: fe without fracture inverts at 15.6 µs,
+/// coupled completes with an energy balance error of 2.4e-4).
+#[test]
+fn a_coarse_plate_tangles_fe_without_fracture_and_coupled_pierces_it() {
+    assert_the_plate_tangles_fe_without_fracture(&["mesh.divisions=[14,14,6]"]);
+}
+
+/// The plate at the scene's resolution (20 × 20 × 8 elements; measured: fe without fracture
+/// inverts at 9.4 µs, coupled completes with an energy balance error of 2.6e-4).
+#[test]
+fn the_plate_tangles_fe_without_fracture_and_coupled_pierces_it() {
+    assert_the_plate_tangles_fe_without_fracture(&[]);
+}
+
+/// The plate refined (30 × 30 × 12 elements; measured: fe without fracture inverts at 5.8 µs,
+/// coupled completes in 1,542 steps with an energy balance error of 1.9e-4). About 2 minutes
+/// on 2 cores; run it with `cargo test --release --test stability -- --ignored`.
+#[test]
+#[ignore = "about 2 minutes on 2 cores"]
+fn a_fine_plate_tangles_fe_without_fracture_and_coupled_pierces_it() {
+    assert_the_plate_tangles_fe_without_fracture(&["mesh.divisions=[30,30,12]"]);
 }

@@ -11,6 +11,7 @@
 //! kcview study cylinder                          # writes concrete-cylinder.csv and .png
 //! kcview study kalthoff                          # kalthoff-winkler.rrd and the crack angle
 //! kcview study slab                              # writes slab-perforation.csv and .png
+//! kcview study stability                         # writes slab-stability.csv and .png
 //! kcview study fracture                          # writes w14-fracture.csv and .png
 //! ```
 //!
@@ -41,6 +42,27 @@ struct Cli {
     command: Command,
 }
 
+/// Changes to a scenario from the command line, validated like the file.
+#[derive(clap::Args)]
+struct Overrides {
+    /// Override any scenario field, e.g. `--set mesh.axial_divisions=40` or
+    /// `--set material.0.density=8900`. Repeatable.
+    #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+    set: Vec<String>,
+    /// Remove a scenario field or section, e.g. `--unset fracture` (no failure, no erosion) or
+    /// `--unset trigger` (no conversion). Repeatable; applied after the `--set`s.
+    #[arg(long = "unset", value_name = "KEY.PATH")]
+    unset: Vec<String>,
+}
+
+impl Overrides {
+    /// The overrides in the form [`scenario::load`] takes.
+    fn list(&self) -> Vec<String> {
+        let unset = self.unset.iter().map(|k| format!("{}{k}", scenario::UNSET));
+        self.set.iter().cloned().chain(unset).collect()
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario (a built-in name or a TOML file) and write a Rerun recording.
@@ -56,10 +78,8 @@ enum Command {
         /// Override the scenario's method.
         #[arg(long, value_enum)]
         method: Option<Method>,
-        /// Override any scenario field, e.g. `--set mesh.axial_divisions=40` or
-        /// `--set material.0.density=8900`; validated like the file. Repeatable.
-        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
-        overrides: Vec<String>,
+        #[command(flatten)]
+        overrides: Overrides,
         /// Also stream the run to a Rerun viewer already running on this machine (start one
         /// with `rerun`); the file is written as well.
         #[arg(long)]
@@ -98,9 +118,8 @@ enum Command {
         /// Methods to compare (default: the scenario's).
         #[arg(long, value_delimiter = ',')]
         methods: Vec<Method>,
-        /// Overrides, as for `scenario`.
-        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
-        overrides: Vec<String>,
+        #[command(flatten)]
+        overrides: Overrides,
     },
     /// Run a study: a series of runs written as a CSV table and a PNG chart beside it.
     Study {
@@ -111,9 +130,8 @@ enum Command {
     Check {
         /// Built-in scenario name or path to a scenario file.
         name: String,
-        /// Overrides, as for `scenario`.
-        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
-        overrides: Vec<String>,
+        #[command(flatten)]
+        overrides: Overrides,
     },
 }
 
@@ -134,9 +152,8 @@ enum Study {
         /// Output CSV; the chart is the same path with the extension .png.
         #[arg(short, long, default_value = "taylor-accuracy.csv")]
         output: PathBuf,
-        /// Overrides applied to every run, as for `scenario` (e.g. `--set end_time=20e-6`).
-        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
-        overrides: Vec<String>,
+        #[command(flatten)]
+        overrides: Overrides,
     },
     /// Kalthoff–Winkler: run the scene to a recording (default kalthoff-winkler.rrd), read the
     /// crack's initial angle to the notch axis back from it, and draw the crack beside it
@@ -151,9 +168,8 @@ enum Study {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
-        /// Overrides, as for `scenario` (e.g. `--set end_time=40e-6`).
-        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
-        overrides: Vec<String>,
+        #[command(flatten)]
+        overrides: Overrides,
     },
     /// Slab perforation: residual against striking velocity of the rigid ogive through the
     /// concrete slab, and the ballistic limit bracketed and narrowed by bisection.
@@ -170,9 +186,34 @@ enum Study {
         /// Output CSV; the chart is the same path with the extension .png.
         #[arg(short, long, default_value = "slab-perforation.csv")]
         output: PathBuf,
-        /// Overrides applied to every run, as for `scenario` (e.g. `--set mesh.divisions=[12,12,15]`).
-        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
-        overrides: Vec<String>,
+        #[command(flatten)]
+        overrides: Overrides,
+    },
+    /// Where each method completes or fails: the slab perforation at several striking
+    /// velocities in four treatments (fe without fracture, fe with failure and erosion, rk,
+    /// coupled); outcome, failure cause and time, wall time, mass kept, energy balance and
+    /// residual velocity of every run.
+    Stability {
+        /// Striking velocities (m/s; default five of the experiment's shots, 301, 381, 606,
+        /// 749, 1058).
+        #[arg(long, value_delimiter = ',')]
+        velocities: Vec<f64>,
+        /// Treatments to compare (also `coupled-rebased`: coupled with `solver.rebase`).
+        #[arg(
+            long,
+            value_enum,
+            value_delimiter = ',',
+            default_value = "fe-plain,fe-erosion,rk,coupled"
+        )]
+        treatments: Vec<study::Treatment>,
+        /// Solver threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Output CSV; the chart is the same path with the extension .png.
+        #[arg(short, long, default_value = "slab-stability.csv")]
+        output: PathBuf,
+        #[command(flatten)]
+        overrides: Overrides,
     },
     /// Coupled against RK on a scene with fracture: the W14 column under blast in each
     /// method, recorded (NAME-METHOD.rrd beside the CSV); wall time, fragments, debris mass,
@@ -190,9 +231,8 @@ enum Study {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
-        /// Overrides applied to every run, as for `scenario` (e.g. `--set end_time=1e-3`).
-        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
-        overrides: Vec<String>,
+        #[command(flatten)]
+        overrides: Overrides,
     },
     /// The concrete-cylinder charts of Wu et al. (2013): engineering stress–strain of four
     /// discretizations, (a) each with its own b1, (b) all with b1 = 0.62.
@@ -203,9 +243,8 @@ enum Study {
         /// Output CSV; the chart is the same path with the extension .png.
         #[arg(short, long, default_value = "concrete-cylinder.csv")]
         output: PathBuf,
-        /// Overrides applied to every run, as for `scenario` (e.g. `--set end_time=1.5e-3`).
-        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
-        overrides: Vec<String>,
+        #[command(flatten)]
+        overrides: Overrides,
     },
 }
 
@@ -273,7 +312,7 @@ fn run_command(command: Command) -> Result<ExitCode, CliError> {
             repeat,
             methods,
             overrides,
-        } => bench(&name, &threads, repeat, &methods, &overrides),
+        } => bench(&name, &threads, repeat, &methods, &overrides.list()),
         Command::Study { study } => match study {
             Study::Accuracy {
                 resolutions,
@@ -281,43 +320,57 @@ fn run_command(command: Command) -> Result<ExitCode, CliError> {
                 threads,
                 output,
                 overrides,
-            } => accuracy(&resolutions, &methods, threads, &output, &overrides),
+            } => accuracy(&resolutions, &methods, threads, &output, &overrides.list()),
             Study::Cylinder {
                 threads,
                 output,
                 overrides,
-            } => cylinder(threads, &output, &overrides),
+            } => cylinder(threads, &output, &overrides.list()),
             Study::Kalthoff {
                 output,
                 threads,
                 quiet,
                 overrides,
-            } => kalthoff(output, threads, quiet, &overrides),
+            } => kalthoff(output, threads, quiet, &overrides.list()),
             Study::Slab {
                 velocities,
                 limit_runs,
                 threads,
                 output,
                 overrides,
-            } => slab(&velocities, limit_runs, threads, &output, &overrides),
+            } => slab(&velocities, limit_runs, threads, &output, &overrides.list()),
+            Study::Stability {
+                velocities,
+                treatments,
+                threads,
+                output,
+                overrides,
+            } => stability(
+                &velocities,
+                &treatments,
+                threads,
+                &output,
+                &overrides.list(),
+            ),
             Study::Fracture {
                 methods,
                 threads,
                 output,
                 quiet,
                 overrides,
-            } => fracture(&methods, threads, &output, quiet, &overrides),
+            } => fracture(&methods, threads, &output, quiet, &overrides.list()),
         },
-        Command::Check { name, overrides } => check(&name, &overrides),
+        Command::Check { name, overrides } => check(&name, &overrides.list()),
         Command::Scenario {
             name,
             output,
             threads,
             method,
-            mut overrides,
+            overrides,
             live,
             quiet,
         } => {
+            let mut overrides = overrides.list();
             if let Some(m) = method {
                 overrides.push(format!("method=\"{}\"", m.name()));
             }
@@ -512,6 +565,24 @@ fn kalthoff(
     Ok(exit_code(&summary.outcome))
 }
 
+/// The `--velocities` of a slab study, sorted and without repeats, or `default` when none are
+/// given; a velocity that is not above 0 m/s is refused.
+fn striking_velocities(given: &[f64], default: &[f64]) -> Result<Vec<f64>, CliError> {
+    if given.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+        return Err(argument(
+            "--velocities: give striking velocities above 0 m/s",
+        ));
+    }
+    let mut velocities = if given.is_empty() {
+        default.to_vec()
+    } else {
+        given.to_vec()
+    };
+    velocities.sort_by(f64::total_cmp);
+    velocities.dedup();
+    Ok(velocities)
+}
+
 /// `kcview study slab`: the sweep over striking velocities, its table and chart, and the
 /// ballistic limit.
 fn slab(
@@ -522,18 +593,8 @@ fn slab(
     overrides: &[String],
 ) -> Result<ExitCode, CliError> {
     let (png, threads) = chart_and_threads(csv, threads)?;
-    if velocities.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-        return Err(argument(
-            "--velocities: give striking velocities above 0 m/s",
-        ));
-    }
-    let mut velocities = if velocities.is_empty() {
-        study::HANCHAK_SHOTS.iter().map(|s| s.striking).collect()
-    } else {
-        velocities.to_vec()
-    };
-    velocities.sort_by(f64::total_cmp);
-    velocities.dedup();
+    let shots: Vec<f64> = study::HANCHAK_SHOTS.iter().map(|s| s.striking).collect();
+    let velocities = striking_velocities(velocities, &shots)?;
     println!(
         "kcview study slab: {}, {} striking velocities on {}",
         study::SLAB_SCENE,
@@ -562,6 +623,41 @@ fn slab(
     }
     study::write(csv, &study::slab_csv(&runs))?;
     study::slab_chart(&png, &runs, report.fit, report.bracket)?;
+    println!("  table: {}\n  chart: {}", csv.display(), png.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `kcview study stability`: the slab in each treatment at each striking velocity, its table
+/// and its chart.
+fn stability(
+    velocities: &[f64],
+    treatments: &[study::Treatment],
+    threads: Option<usize>,
+    csv: &Path,
+    overrides: &[String],
+) -> Result<ExitCode, CliError> {
+    let (png, threads) = chart_and_threads(csv, threads)?;
+    let velocities = striking_velocities(velocities, &study::STABILITY_VELOCITIES)?;
+    let mut treatments = treatments.to_vec();
+    treatments.dedup();
+    println!(
+        "kcview study stability: {}, {} striking velocities × {} treatments on {} (each run capped by the time-step collapse limit and the slab run's time cap)",
+        study::SLAB_SCENE,
+        velocities.len(),
+        treatments.len(),
+        threads_text(threads)
+    );
+    let bar = runs_bar(velocities.len() * treatments.len());
+    let stop = ctrl_c_flag();
+    let swept =
+        study::stability_sweep(&velocities, &treatments, threads, overrides, &stop, |run| {
+            bar.suspend(|| println!("  {run}"));
+            bar.inc(1);
+        });
+    let runs = swept.inspect_err(|_| bar.abandon())?;
+    bar.finish_and_clear();
+    study::write(csv, &study::stability_csv(&runs))?;
+    study::stability_chart(&png, &runs, &treatments)?;
     println!("  table: {}\n  chart: {}", csv.display(), png.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -69,13 +69,20 @@ pub(crate) fn read_document<T: serde::de::DeserializeOwned>(
         // Overrides apply to the document before it is read, so they can also supply a
         // missing field or replace a bad one.
         for o in overrides {
-            apply_override(&mut table, o).map_err(|reason| ScenarioError::Invalid {
-                file: "--set".into(),
-                field: o.clone(),
-                reason,
+            apply_override(&mut table, o).map_err(|reason| {
+                let (flag, field) = match o.strip_prefix(UNSET) {
+                    Some(key) => ("--unset", key),
+                    None => ("--set", o.as_str()),
+                };
+                ScenarioError::Invalid {
+                    file: flag.into(),
+                    field: field.to_string(),
+                    reason,
+                }
             })?;
         }
-        let with = format!("{source} with --set {}", overrides.join(" --set "));
+        let spelled: Vec<String> = overrides.iter().map(|o| spelled(o)).collect();
+        let with = format!("{source} with {}", spelled.join(" "));
         check_finite(&table, &with)?;
         let effective = toml::to_string(&table).map_err(|e| invalid(&with, "", &e.to_string()))?;
         // Line numbers of the re-written document would not match the user's file.
@@ -197,9 +204,25 @@ fn offending_line(
     }
 }
 
-/// Sets `key.path=value` in a TOML table; numeric path segments index arrays
+/// The prefix of an override that removes a field, as `--unset` writes it: `!fracture`
+/// leaves the scenario without its fracture criteria.
+pub const UNSET: char = '!';
+
+/// An override as the command line spells it: `--set key.path=value` or `--unset key.path`.
+fn spelled(o: &str) -> String {
+    match o.strip_prefix(UNSET) {
+        Some(key) => format!("--unset {key}"),
+        None => format!("--set {o}"),
+    }
+}
+
+/// Applies an override to a TOML table: `key.path=value` sets a field, `!key.path` removes
+/// one (an error when it is not there); numeric path segments index arrays
 /// (`material.0.density` or `material[0].density`).
 fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), String> {
+    if let Some(key) = assignment.strip_prefix(UNSET) {
+        return remove_path(table, key.trim());
+    }
     let (key, value) = assignment
         .split_once('=')
         .ok_or_else(|| "expected key.path=value".to_string())?;
@@ -208,17 +231,40 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Strin
         .ok()
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(value_text.to_string()));
-    let key = key.trim().replace('[', ".").replace(']', "");
-    let segments: Vec<&str> = key.split('.').collect();
-    if segments.iter().any(|s| s.is_empty()) {
-        return Err("empty segment in the key path".into());
-    }
+    let segments = key_segments(key)?;
+    let segments: Vec<&str> = segments.iter().map(String::as_str).collect();
     let mut root = toml::Value::Table(std::mem::take(table));
     let result = set_path(&mut root, &segments, value);
     if let toml::Value::Table(t) = root {
         *table = t;
     }
     result
+}
+
+/// The segments of a key path: `material.0.density` or `material[0].density`.
+fn key_segments(key: &str) -> Result<Vec<String>, String> {
+    let key = key.trim().replace('[', ".").replace(']', "");
+    let segments: Vec<String> = key.split('.').map(str::to_string).collect();
+    if segments.iter().any(|s| s.is_empty()) {
+        return Err("empty segment in the key path".into());
+    }
+    Ok(segments)
+}
+
+/// Removes the field at `key` (segments as for a set) from `table`.
+fn remove_path(table: &mut toml::Table, key: &str) -> Result<(), String> {
+    let segments = key_segments(key)?;
+    let (last, parents) = segments.split_last().expect("split yields a segment");
+    let mut node = table;
+    for seg in parents {
+        node = match node.get_mut(seg) {
+            Some(toml::Value::Table(t)) => t,
+            _ => return Err(format!("there is no table '{seg}' to remove '{last}' from")),
+        };
+    }
+    node.remove(last)
+        .map(|_| ())
+        .ok_or_else(|| format!("there is no field '{last}' to remove"))
 }
 
 fn set_path(node: &mut toml::Value, segments: &[&str], value: toml::Value) -> Result<(), String> {

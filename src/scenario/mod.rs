@@ -16,6 +16,7 @@ mod schema;
 mod validate;
 
 use document::read_file;
+pub use document::UNSET;
 pub(crate) use document::{find_document, invalid, read_document};
 pub use materials::{BcjPreset, BcjSection, MaterialSection};
 pub use schema::*;
@@ -41,6 +42,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
     (
         "kalthoff-winkler",
         include_str!("../../scenarios/kalthoff-winkler.toml"),
+    ),
+    (
+        "plate-punch",
+        include_str!("../../scenarios/plate-punch.toml"),
     ),
     ("rod-punch", include_str!("../../scenarios/rod-punch.toml")),
     (

@@ -2,8 +2,9 @@
 //! chart (`kcview study …`), one file a study: the Taylor bar's speed against accuracy
 //! (`taylor.rs`), the concrete cylinder's stress–strain curves (`cylinder.rs`), the
 //! Kalthoff–Winkler crack angle (`kalthoff.rs`), the slab's residual velocity and ballistic
-//! limit (`slab.rs`), and coupled against RK on the W14 column (`fracture.rs`). Each run's
-//! line, as the command prints it, is its type's `Display`.
+//! limit (`slab.rs`), where each method completes or fails on the slab (`stability.rs`), and
+//! coupled against RK on the W14 column (`fracture.rs`). Each run's line, as the command
+//! prints it, is its type's `Display`.
 
 use std::path::Path;
 
@@ -15,12 +16,14 @@ mod cylinder;
 mod fracture;
 mod kalthoff;
 mod slab;
+mod stability;
 mod taylor;
 
 pub use cylinder::*;
 pub use fracture::*;
 pub use kalthoff::*;
 pub use slab::*;
+pub use stability::*;
 pub use taylor::*;
 
 /// Why a study could not be made.

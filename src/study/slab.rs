@@ -165,6 +165,14 @@ pub struct SlabRun {
     pub energy_error: f64,
     /// Free debris points at the end.
     pub debris: usize,
+    /// A numerical failure's cause and simulated time (s); none when the run did not fail.
+    pub failure: Option<(&'static str, f64)>,
+    /// The smallest time step taken over the first.
+    pub smallest_step: f64,
+    /// The mass of all the fragments over the body's: 1 when no mass is lost.
+    pub mass_kept: f64,
+    /// The mass of the free debris (points without stress) over the body's.
+    pub free_mass: f64,
 }
 
 impl std::fmt::Display for SlabRun {
@@ -272,6 +280,15 @@ pub fn slab_run(
         Outcome::Completed => "still moving at the time cap".to_string(),
     };
     let decided = !matches!(done.outcome, Outcome::Failed(_)) && (perforated || stopped);
+    let (model, state) = (&done.model, &done.state);
+    let body: f64 = model.mass.iter().sum();
+    let free = state.fracture.as_ref().map_or(0.0, |l| {
+        (0..l.eroded.len())
+            .filter(|&i| l.eroded[i])
+            .map(|i| model.mass[i])
+            .sum::<f64>()
+    });
+    let fragments = state.fragments(model);
     Ok(SlabRun {
         striking: velocity,
         residual: exit.unwrap_or(0.0).max(0.0),
@@ -289,6 +306,13 @@ pub fn slab_run(
             .fracture
             .as_ref()
             .map_or(0, |l| l.eroded.iter().filter(|&&e| e).count()),
+        failure: match &done.outcome {
+            Outcome::Failed(f) => Some((f.cause(), f.time())),
+            _ => None,
+        },
+        smallest_step: state.clock.dt_smallest.0 / state.clock.dt_first,
+        mass_kept: fragments.list.iter().map(|f| f.mass).sum::<f64>() / body,
+        free_mass: free / body,
     })
 }
 
@@ -582,6 +606,10 @@ mod tests {
             seconds: 0.0,
             energy_error: 0.0,
             debris: 0,
+            failure: None,
+            smallest_step: 1.0,
+            mass_kept: 1.0,
+            free_mass: 0.0,
         }
     }
 

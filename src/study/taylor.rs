@@ -219,6 +219,7 @@ pub fn taylor_chart(path: &Path, runs: &[TaylorRun]) -> Result<(), ChartError> {
             })
             .collect(),
         log_x: true,
+        ..Panel::default()
     };
     chart::draw(
         path,
