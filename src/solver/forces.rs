@@ -343,8 +343,6 @@ impl PointUpdate<'_> {
     }
 }
 
-/// The first point (in index order) whose deformation gradient is not invertible, as a
-/// failure.
 /// A point with R > 0 that has failed and whose deformation inverted can no longer be
 /// represented: it becomes free debris (`crate::fracture`), its mass and momentum kept, with
 /// no stress and no force from this evaluation on; the next evolution cuts its links. An FE
@@ -382,6 +380,8 @@ fn free_inverted_debris(model: &Model, state: &mut State) {
     }
 }
 
+/// The first point (in index order) whose deformation gradient is not invertible, as a
+/// failure.
 fn check_inverted(state: &State) -> Result<(), Failure> {
     let work = &state.points.work;
     let Some(node) = work.par_iter().position_first(|w| w.inverted.is_some()) else {
