@@ -107,11 +107,17 @@ fn coupled_converts_the_distorted_region_and_completes() {
     assert_completes("method=\"coupled\"");
 }
 
+/// The overrides of `treatment`, then `sets`.
+fn treated(treatment: study::Treatment, sets: &[&str]) -> Vec<String> {
+    let mut overrides = treatment.overrides();
+    overrides.extend(sets.iter().map(|s| s.to_string()));
+    overrides
+}
+
 /// The slab of `slab-perforation` struck at `velocity` in `treatment`, with `sets`, on 2
 /// threads.
 fn slab(treatment: study::Treatment, velocity: f64, sets: &[&str]) -> study::SlabRun {
-    let mut overrides = treatment.overrides();
-    overrides.extend(sets.iter().map(|s| s.to_string()));
+    let overrides = treated(treatment, sets);
     let stop = std::sync::atomic::AtomicBool::new(false);
     study::slab_run(velocity, 2, &overrides, &stop).unwrap()
 }
@@ -170,22 +176,17 @@ fn the_full_slab_tangles_fe_without_fracture_and_coupled_perforates_it() {
 
 /// The built-in `plate-punch` (a rigid ogive through a plate of 4340 steel at 800 m/s) in
 /// `treatment`, with `sets`, on 2 threads, without a recording: the summary's outcome, the
-/// mass of all fragments over the body's, the energy balance error and the projectile's tip
-/// along its axis at the end (m; the plate spans 0 to 10 mm).
+/// mass of all fragments over the body's, the energy balance error and how far the
+/// projectile's tip is past the plate's back face (z = 0) at the end, in nose lengths.
 fn plate(treatment: study::Treatment, sets: &[&str]) -> (Outcome, f64, f64, f64) {
-    let mut overrides = treatment.overrides();
-    overrides.extend(sets.iter().map(|s| s.to_string()));
-    let loaded = scenario::load("plate-punch", &overrides).unwrap();
+    let loaded = scenario::load("plate-punch", &treated(treatment, sets)).unwrap();
     let done = run::run_unrecorded(&loaded, 2, |_, _, _| true).unwrap();
     let (model, state) = (&done.model, &done.state);
     let body: f64 = model.mass.iter().sum();
     let kept: f64 = state.fragments(model).list.iter().map(|f| f.mass).sum();
-    let tip = state.contact.projectiles[0].tip.z;
-    (done.outcome, kept / body, done.max_balance_error, tip)
+    let past = -state.contact.projectiles[0].tip.z / model.conditions.projectiles[0].nose_length();
+    (done.outcome, kept / body, done.max_balance_error, past)
 }
-
-/// The length of the ogive's nose in `plate-punch` (m): d √(CRH − ¼), d = 12.7 mm, CRH 3.
-const PLATE_NOSE: f64 = 12.7e-3 * 1.6583123951777;
 
 /// The metal scene of the contrast on the mesh `sets` gives: fe without failure and erosion
 /// inverts under the nose before the projectile is through (its tip less than a nose length
@@ -193,7 +194,7 @@ const PLATE_NOSE: f64 = 12.7e-3 * 1.6583123951777;
 /// through, the fragments' masses adding up to the body's to 1e-12 and the energy balance
 /// error below 2 %.
 fn assert_the_plate_tangles_fe_without_fracture(sets: &[&str]) {
-    let (outcome, _, _, tip) = plate(study::Treatment::FePlain, sets);
+    let (outcome, _, _, past) = plate(study::Treatment::FePlain, sets);
     assert!(
         matches!(
             outcome,
@@ -202,16 +203,19 @@ fn assert_the_plate_tangles_fe_without_fracture(sets: &[&str]) {
         "{outcome:?}"
     );
     assert!(
-        tip > -PLATE_NOSE,
-        "tip at {tip:e} m: through before the failure"
+        past < 1.0,
+        "the tip {past} nose lengths past the back face before the failure"
     );
     for treatment in [study::Treatment::FeErosion, study::Treatment::Coupled] {
-        let (outcome, kept, energy, tip) = plate(treatment, sets);
+        let (outcome, kept, energy, past) = plate(treatment, sets);
         let name = treatment.name();
         assert!(matches!(outcome, Outcome::Completed), "{name}: {outcome:?}");
         assert!((kept - 1.0).abs() < 1e-12, "{name}: mass kept {kept}");
         assert!(energy < 0.02, "{name}: energy balance error {energy:e}");
-        assert!(tip < -PLATE_NOSE, "{name}: tip at {tip:e} m");
+        assert!(
+            past > 1.0,
+            "{name}: tip {past} nose lengths past the back face"
+        );
     }
 }
 
