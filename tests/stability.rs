@@ -1,8 +1,8 @@
 //! Stability where methods fail. A run that tangles stops and says where, when and why, with
 //! the recording up to that point intact; and the `taylor-bar-600` crush (the copper rod at
-//! 600 m/s) completes in fe and in coupled mode with an energy balance error below 3 %; and on
-//! the penetration scenes (the concrete slab, the steel plate) fe without fracture tangles where
-//! coupled completes.
+//! 600 m/s) completes in fe and in coupled mode with an energy balance error below 3 %; a
+//! crushed octant resists (`rod-punch`); and on the penetration scenes (the concrete slab, the
+//! steel plate) fe without fracture crawls where coupled completes.
 
 mod common;
 
@@ -107,6 +107,32 @@ fn coupled_converts_the_distorted_region_and_completes() {
     assert_completes("method=\"coupled\"");
 }
 
+/// `rod-punch` (a rigid ogive at 800 m/s through a free copper rod, quarter model) at its own
+/// resolution completes in fe and in coupled mode with an energy balance error below 1e-3, the
+/// projectile's tip through the rod's far end (z = 0). The point at the centre of the struck
+/// face lies on both symmetry planes, so its nodal domain is one octant, which the nose
+/// crushes while the point's plane-averaged F measures expansion; with the octant's
+/// stabilization pressure capped at the flow stress (no `CRUSHED_SUBCELL` exception) the
+/// octant inverted within 6 µs in both methods. Measured: fe 5,032 steps, energy balance error
+/// 9.4e-6; coupled 3,845 steps, 1.1e-5, 59 % of the points RK.
+#[test]
+fn the_rod_punch_completes_when_its_crushed_octant_resists() {
+    for method in ["fe", "coupled"] {
+        let sets = vec![format!("method=\"{method}\"")];
+        let loaded = scenario::load("rod-punch", &sets).unwrap();
+        let done = run::run_unrecorded(&loaded, 2, |_, _, _| true).unwrap();
+        assert!(
+            matches!(done.outcome, Outcome::Completed),
+            "{method}: {:?}",
+            done.outcome
+        );
+        let energy = done.max_balance_error;
+        assert!(energy < 1e-3, "{method}: energy balance error {energy:e}");
+        let tip = done.state.contact.projectiles[0].tip.z;
+        assert!(tip < 0.0, "{method}: tip at z = {tip:e} m");
+    }
+}
+
 /// The overrides of `treatment`, then `sets`.
 fn treated(treatment: study::Treatment, sets: &[&str]) -> Vec<String> {
     let mut overrides = treatment.overrides();
@@ -122,23 +148,32 @@ fn slab(treatment: study::Treatment, velocity: f64, sets: &[&str]) -> study::Sla
     study::slab_run(velocity, 2, &overrides, &stop).unwrap()
 }
 
-/// The penetration scene at the 749 m/s of Hanchak's shot 1-0054 (measured residual velocity
-/// 615 m/s), on the mesh `sets` gives: FE as users know it, without failure and erosion,
-/// ends with a typed numerical failure (an inversion, or the step's collapse below 1/100 of
-/// the first) before the projectile is through; coupled completes the perforation, the
-/// fragments' masses add up to the body's to 1e-12 and the energy balance error stays below
-/// 2 %; FE with erosion completes too, by turning crushed material into stress-free debris.
-/// Returns the residual velocities of fe with erosion and of coupled.
-fn assert_fe_tangles_where_coupled_completes(sets: &[&str]) -> (f64, f64) {
-    let plain = slab(study::Treatment::FePlain, 749.0, sets);
-    let (cause, time) = plain
-        .failure
-        .unwrap_or_else(|| panic!("fe without fracture did not fail: {plain}"));
+/// How much smaller than coupled's the smallest step of fe without fracture is at least on the
+/// penetration scenes (measured: 11 to 17 times).
+const CRAWL: f64 = 5.0;
+
+/// Asserts that a run of fe without fracture crawls where coupled does not: it ends at its end
+/// or at the collapse of its step below 1/100 of the first (a typed failure; never a tangle),
+/// with a smallest step below 1/[`CRAWL`] of coupled's `coupled_step`.
+fn assert_crawls(outcome: Option<&str>, smallest_step: f64, coupled_step: f64, run: &str) {
     assert!(
-        ["inverted point", "inverted element", "time-step collapse"].contains(&cause),
-        "{plain}"
+        outcome.is_none_or(|cause| cause == "time-step collapse"),
+        "{run}"
     );
-    assert!(!plain.perforated && time > 0.0, "{plain}");
+    assert!(
+        smallest_step * CRAWL < coupled_step,
+        "smallest step {smallest_step:.3} of the first against coupled's {coupled_step:.3}: {run}"
+    );
+}
+
+/// The penetration scene at the 749 m/s of Hanchak's shot 1-0054 (measured residual velocity
+/// 615 m/s), on the mesh `sets` gives: coupled completes the perforation, the fragments' masses
+/// add up to the body's to 1e-12 and the energy balance error stays below 2 %; FE with erosion
+/// completes too, by turning crushed material into stress-free debris; FE as users know it,
+/// without failure and erosion, does not tangle (its crushed octants resist,
+/// `CRUSHED_SUBCELL`) but crawls ([`assert_crawls`]) and takes more than twice coupled's steps.
+/// Returns the residual velocities of fe without fracture, fe with erosion and coupled.
+fn assert_fe_crawls_where_coupled_completes(sets: &[&str]) -> (f64, f64, f64) {
     let coupled = slab(study::Treatment::Coupled, 749.0, sets);
     assert!(
         coupled.failure.is_none() && coupled.decided && coupled.perforated,
@@ -151,93 +186,129 @@ fn assert_fe_tangles_where_coupled_completes(sets: &[&str]) -> (f64, f64) {
         eroded.failure.is_none() && eroded.perforated && eroded.free_mass > 0.0,
         "{eroded}"
     );
-    eprintln!("fe without fracture: {plain}\nfe with erosion: {eroded}\ncoupled: {coupled}");
-    (eroded.residual, coupled.residual)
+    let plain = slab(study::Treatment::FePlain, 749.0, sets);
+    let run = format!("fe without fracture: {plain}");
+    assert_crawls(
+        plain.failure.map(|f| f.0),
+        plain.smallest_step,
+        coupled.smallest_step,
+        &run,
+    );
+    assert!(plain.steps > 2 * coupled.steps, "{run}; coupled: {coupled}");
+    eprintln!("{run}\nfe with erosion: {eroded}\ncoupled: {coupled}");
+    (plain.residual, eroded.residual, coupled.residual)
 }
 
 /// The penetration scene, coarse (12 × 12 × 15 elements; measured: fe without fracture
-/// inverts at 216 µs, fe with erosion perforates at 617 m/s, coupled at 610 m/s).
+/// perforates at 357 m/s in 6,530 steps, its smallest step 0.035 of the first; fe with erosion
+/// perforates at 617 m/s, coupled at 610 m/s).
 #[test]
-fn the_slab_tangles_fe_without_fracture_and_coupled_perforates_it() {
-    assert_fe_tangles_where_coupled_completes(&["mesh.divisions=[12,12,15]"]);
+fn the_slab_makes_fe_without_fracture_crawl_and_coupled_perforates_it() {
+    assert_fe_crawls_where_coupled_completes(&["mesh.divisions=[12,12,15]"]);
 }
 
 /// The penetration scene at the scene's own resolution (24 × 24 × 30 elements). The residual
 /// velocities beside the shot's 615 m/s are printed, not asserted: the slab's residual
-/// velocity against the experiment is the slab study's (`kcview study slab`). Its three
-/// runs took 746 s, 108 s and 70 s on 1 thread (about 10 minutes on 2 cores); run it with
+/// velocity against the experiment is the slab study's (`kcview study slab`). Fe without
+/// fracture runs to the end time, 0.6 ms, in 16,913 steps (smallest step 0.018 of the first),
+/// about 35 minutes on 1 thread; run it with
 /// `cargo test --release --test stability -- --ignored`.
 #[test]
-#[ignore = "about 10 minutes on 2 cores"]
-fn the_full_slab_tangles_fe_without_fracture_and_coupled_perforates_it() {
-    let (eroded, coupled) = assert_fe_tangles_where_coupled_completes(&[]);
-    eprintln!("residual velocity against 615 m/s measured: fe with erosion {eroded:.0} m/s, coupled {coupled:.0} m/s");
+#[ignore = "about 30 minutes on 2 cores"]
+fn the_full_slab_makes_fe_without_fracture_crawl_and_coupled_perforates_it() {
+    let (plain, eroded, coupled) = assert_fe_crawls_where_coupled_completes(&[]);
+    eprintln!("residual velocity against 615 m/s measured: fe without fracture {plain:.0} m/s, fe with erosion {eroded:.0} m/s, coupled {coupled:.0} m/s");
+}
+
+/// A `plate-punch` run: how it ended, the mass of all fragments over the body's, the energy
+/// balance error, how far the projectile's tip is past the plate's back face (z = 0) at the
+/// end, in nose lengths, and the smallest step over the first.
+struct Plate {
+    outcome: Outcome,
+    kept: f64,
+    energy: f64,
+    past: f64,
+    smallest_step: f64,
 }
 
 /// The built-in `plate-punch` (a rigid ogive through a plate of 4340 steel at 800 m/s) in
-/// `treatment`, with `sets`, on 2 threads, without a recording: the summary's outcome, the
-/// mass of all fragments over the body's, the energy balance error and how far the
-/// projectile's tip is past the plate's back face (z = 0) at the end, in nose lengths.
-fn plate(treatment: study::Treatment, sets: &[&str]) -> (Outcome, f64, f64, f64) {
+/// `treatment`, with `sets`, on 2 threads, without a recording.
+fn plate(treatment: study::Treatment, sets: &[&str]) -> Plate {
     let loaded = scenario::load("plate-punch", &treated(treatment, sets)).unwrap();
     let done = run::run_unrecorded(&loaded, 2, |_, _, _| true).unwrap();
     let (model, state) = (&done.model, &done.state);
     let body: f64 = model.mass.iter().sum();
     let kept: f64 = state.fragments(model).list.iter().map(|f| f.mass).sum();
-    let past = -state.contact.projectiles[0].tip.z / model.conditions.projectiles[0].nose_length();
-    (done.outcome, kept / body, done.max_balance_error, past)
-}
-
-/// The metal scene of the contrast on the mesh `sets` gives: fe without failure and erosion
-/// inverts under the nose before the projectile is through (its tip less than a nose length
-/// past the back face at z = 0); fe with erosion and coupled complete with the projectile
-/// through, the fragments' masses adding up to the body's to 1e-12 and the energy balance
-/// error below 2 %.
-fn assert_the_plate_tangles_fe_without_fracture(sets: &[&str]) {
-    let (outcome, _, _, past) = plate(study::Treatment::FePlain, sets);
-    assert!(
-        matches!(
-            outcome,
-            Outcome::Failed(Failure::InvertedPoint { .. } | Failure::InvertedElement { .. })
-        ),
-        "{outcome:?}"
-    );
-    assert!(
-        past < 1.0,
-        "the tip {past} nose lengths past the back face before the failure"
-    );
-    for treatment in [study::Treatment::FeErosion, study::Treatment::Coupled] {
-        let (outcome, kept, energy, past) = plate(treatment, sets);
-        let name = treatment.name();
-        assert!(matches!(outcome, Outcome::Completed), "{name}: {outcome:?}");
-        assert!((kept - 1.0).abs() < 1e-12, "{name}: mass kept {kept}");
-        assert!(energy < 0.02, "{name}: energy balance error {energy:e}");
-        assert!(
-            past > 1.0,
-            "{name}: tip {past} nose lengths past the back face"
-        );
+    let nose = model.conditions.projectiles[0].nose_length();
+    Plate {
+        outcome: done.outcome,
+        kept: kept / body,
+        energy: done.max_balance_error,
+        past: -state.contact.projectiles[0].tip.z / nose,
+        smallest_step: state.clock.dt_smallest.0 / state.clock.dt_first,
     }
 }
 
-/// The plate coarse (14 × 14 × 6 elements; measured: fe without fracture inverts at 15.6 µs,
-/// coupled completes with an energy balance error of 2.4e-4).
+/// The metal scene of the contrast on the mesh `sets` gives: fe with erosion and coupled
+/// complete with the projectile through (its tip more than a nose length past the back face),
+/// the fragments' masses adding up to the body's to 1e-12 and the energy balance error below
+/// 2 %; fe without failure and erosion crawls ([`assert_crawls`]).
+fn assert_the_plate_makes_fe_without_fracture_crawl(sets: &[&str]) {
+    let mut coupled_step = 0.0;
+    for treatment in [study::Treatment::FeErosion, study::Treatment::Coupled] {
+        let run = plate(treatment, sets);
+        let name = treatment.name();
+        let outcome = &run.outcome;
+        assert!(matches!(outcome, Outcome::Completed), "{name}: {outcome:?}");
+        assert!(
+            (run.kept - 1.0).abs() < 1e-12,
+            "{name}: mass kept {}",
+            run.kept
+        );
+        assert!(
+            run.energy < 0.02,
+            "{name}: energy balance error {:e}",
+            run.energy
+        );
+        assert!(
+            run.past > 1.0,
+            "{name}: tip {} nose lengths past the back face",
+            run.past
+        );
+        coupled_step = run.smallest_step;
+    }
+    let plain = plate(study::Treatment::FePlain, sets);
+    let cause = match &plain.outcome {
+        Outcome::Failed(failure) => Some(failure.cause()),
+        _ => None,
+    };
+    let run = format!("fe without fracture: {:?}", plain.outcome);
+    assert_crawls(cause, plain.smallest_step, coupled_step, &run);
+}
+
+/// The plate coarse (14 × 14 × 6 elements; measured: fe without fracture reaches the collapse
+/// limit at 55.8 µs, the tip 32 mm past the back face, in 7,627 steps; coupled completes in 844
+/// steps, its smallest step 0.171 of the first).
 #[test]
-fn a_coarse_plate_tangles_fe_without_fracture_and_coupled_pierces_it() {
-    assert_the_plate_tangles_fe_without_fracture(&["mesh.divisions=[14,14,6]"]);
+fn a_coarse_plate_makes_fe_without_fracture_crawl_and_coupled_pierces_it() {
+    assert_the_plate_makes_fe_without_fracture_crawl(&["mesh.divisions=[14,14,6]"]);
 }
 
 /// The plate at the scene's resolution (20 × 20 × 8 elements; measured: fe without fracture
-/// inverts at 9.4 µs, coupled completes with an energy balance error of 2.6e-4).
+/// completes in 13,697 steps, its smallest step 0.013 of the first; coupled in 849 steps,
+/// 0.225). About 4 minutes on 2 cores; run it with
+/// `cargo test --release --test stability -- --ignored`.
 #[test]
-fn the_plate_tangles_fe_without_fracture_and_coupled_pierces_it() {
-    assert_the_plate_tangles_fe_without_fracture(&[]);
+#[ignore = "about 4 minutes on 2 cores"]
+fn the_plate_makes_fe_without_fracture_crawl_and_coupled_pierces_it() {
+    assert_the_plate_makes_fe_without_fracture_crawl(&[]);
 }
 
-/// The plate refined (30 × 30 × 12 elements; measured: fe without fracture inverts at 5.8 µs,
-/// coupled completes in 1,542 steps with an energy balance error of 1.9e-4). About 2 minutes
-/// on 2 cores; run it with `cargo test --release --test stability -- --ignored`.
+/// The plate refined (30 × 30 × 12 elements; measured: fe without fracture reaches the
+/// collapse limit at 36.1 µs). About 10 minutes on 2 cores; run it with
+/// `cargo test --release --test stability -- --ignored`.
 #[test]
-#[ignore = "about 2 minutes on 2 cores"]
-fn a_fine_plate_tangles_fe_without_fracture_and_coupled_pierces_it() {
-    assert_the_plate_tangles_fe_without_fracture(&["mesh.divisions=[30,30,12]"]);
+#[ignore = "about 10 minutes on 2 cores"]
+fn a_fine_plate_makes_fe_without_fracture_crawl_and_coupled_pierces_it() {
+    assert_the_plate_makes_fe_without_fracture_crawl(&["mesh.divisions=[30,30,12]"]);
 }

@@ -11,7 +11,8 @@
 //! J (V (σ − q 1) − Σₖ Vₖ τₖ) F⁻ᵀ, and each sub-cell k adds Vₖ J τₖ Fₖ⁻ᵀ through its own
 //! stencil, τₖ the objective stabilization stress driven by α C : (Dₖ − D) Δt
 //! ([`crate::nodal_integration`]), its von Mises stress and its pressure each capped at the flow
-//! stress.
+//! stress — the pressure only while the sub-cell keeps at least [`CRUSHED_SUBCELL`] of its
+//! point's volume.
 
 use rayon::prelude::*;
 
@@ -22,6 +23,14 @@ use crate::material::{self, Material};
 use crate::nodal_integration::NodalIntegration;
 use crate::symmetry::Symmetry;
 use crate::{Mat3, Vec3};
+
+/// A sub-cell whose det Fₖ falls below this fraction of its point's det F is crushed, not
+/// flowing: its stabilization pressure is no longer capped at the flow stress. A point on two
+/// symmetry planes whose one octant the nose of a projectile crushes measures expansion in its
+/// plane-averaged F; the octant's pressure is the only resistance left, and capped it lets the
+/// octant invert (`rod-punch`, docs/decisions.md#rigid-projectiles). Fractions 0.3–0.9 all let
+/// that run complete and leave the Taylor bars unchanged; 0.1 does not.
+pub const CRUSHED_SUBCELL: f64 = 0.5;
 
 /// Updates stresses from the motion over the last step `dt` (none for dt = 0) and computes
 /// the net forces at the current positions.
@@ -323,9 +332,11 @@ impl PointUpdate<'_> {
                         *tau -= dev * (1.0 - cap / vm);
                     }
                 }
-                if let Some(cap) = step.pressure_cap {
+                if let Some(cap) = step.pressure_cap.filter(|_| det_k >= CRUSHED_SUBCELL * det) {
                     // The volumetric part too: at the elastic bulk modulus it would lock a
-                    // flowing metal, whose octants cannot all keep their volume.
+                    // flowing metal, whose octants cannot all keep their volume. A sub-cell
+                    // crushed far below its point's volume is not flowing: it keeps its
+                    // pressure, the only resistance to a crush the point's F does not see.
                     let p = tau.trace() / 3.0;
                     if p.abs() > cap {
                         *tau -= Mat3::identity() * (p - cap.copysign(p));
