@@ -708,8 +708,10 @@ fn unset_removes_fields_and_the_collapse_limit_is_checked() {
 }
 
 /// `kcview study stability` writes one row per striking velocity and treatment and the chart
-/// (here the coarse slab at one velocity in two treatments, the plain fe run failing and the
-/// coupled one completing); the method and the fracture criteria are the study's to set.
+/// (here the coarse slab at one velocity in two treatments with the collapse limit at 0.3 of
+/// the first step: the plain fe run, whose step falls to 0.035, fails by time-step collapse,
+/// and the coupled one, whose step stays above 0.37, completes); the method and the fracture
+/// criteria are the study's to set.
 #[test]
 fn the_stability_study_writes_its_table_and_chart() {
     let dir = tempfile::tempdir().unwrap();
@@ -723,6 +725,8 @@ fn the_stability_study_writes_its_table_and_chart() {
         "fe-plain,coupled",
         "--set",
         "mesh.divisions=[12,12,15]",
+        "--set",
+        "solver.min_time_step_ratio=0.3",
         "-o",
         &csv.display().to_string(),
     ]);
@@ -732,7 +736,7 @@ fn the_stability_study_writes_its_table_and_chart() {
     assert_eq!(rows.len(), 3, "{table}");
     assert!(rows[0].starts_with("striking_m_s,treatment,completed,failure"));
     assert!(
-        rows[1].starts_with("749,fe-plain,false,inverted point,"),
+        rows[1].starts_with("749,fe-plain,false,time-step collapse,"),
         "{table}"
     );
     assert!(rows[2].starts_with("749,coupled,true,,,"), "{table}");
