@@ -53,7 +53,8 @@ pub enum Field {
 }
 
 impl Field {
-    /// The fields every recording has, in recording order.
+    /// The fields of the solver state, in recording order; a run records those its scene can
+    /// have ([`recorded_fields`]).
     pub const STATE: [Field; 11] = [
         Field::Coupling,
         Field::Fragment,
@@ -169,23 +170,56 @@ fn basis(state: &State, i: usize) -> Option<&crate::rebase::Basis> {
     state.approximation.stencils.as_ref()?.basis(i)
 }
 
-/// The per-point fields of a model's frames: [`Field::STATE`], `resets` with re-basing, then
-/// the [`Field::MATERIAL`] fields one of its materials has.
+/// The per-point fields of a model's frames ([`recorded_fields`]).
 pub fn fields(model: &Model) -> Vec<Field> {
-    let mut fields = Field::STATE.to_vec();
-    if model
-        .rk
-        .as_ref()
-        .is_some_and(|rk| rk.rebase_strain.is_some())
-    {
+    recorded_fields(
+        Scene {
+            rk: model.rk.is_some(),
+            fracture: model.fracture.is_some(),
+            rebase: model
+                .rk
+                .as_ref()
+                .is_some_and(|rk| rk.rebase_strain.is_some()),
+        },
+        |name| model.materials.iter().any(|m| m.variable(name).is_some()),
+    )
+}
+
+/// What a run has that decides which fields it records.
+#[derive(Clone, Copy, Debug)]
+pub struct Scene {
+    /// Points can be RK (method rk or coupled).
+    pub rk: bool,
+    /// Points can fail and fragments form (`[fracture]`).
+    pub fracture: bool,
+    /// Fully converted points are re-based (`solver.rebase`).
+    pub rebase: bool,
+}
+
+/// The per-point fields a run records, in recording order: [`Field::STATE`] less what the
+/// scene cannot have (the RK fields `R`, `support_radius` and `rk_neighbours` without RK
+/// points, `fragment` and `failure` without fracture, `plastic_strain` and `temperature` where
+/// no material has them),
+/// `resets` with re-basing, then the [`Field::MATERIAL`] fields a material has
+/// (`has_variable` of a state variable's name).
+pub fn recorded_fields(scene: Scene, has_variable: impl Fn(&str) -> bool) -> Vec<Field> {
+    let mut fields: Vec<Field> = Field::STATE
+        .into_iter()
+        .filter(|f| match f {
+            Field::Coupling | Field::SupportRadius | Field::RkNeighbours => scene.rk,
+            Field::Fragment | Field::Failure => scene.fracture,
+            Field::PlasticStrain | Field::Temperature => has_variable(f.name()),
+            _ => true,
+        })
+        .collect();
+    if scene.rebase {
         fields.push(Field::Resets);
     }
-    fields.extend(Field::MATERIAL.into_iter().filter(|f| {
-        model
-            .materials
-            .iter()
-            .any(|m| m.variable(f.name()).is_some())
-    }));
+    fields.extend(
+        Field::MATERIAL
+            .into_iter()
+            .filter(|f| has_variable(f.name())),
+    );
     fields
 }
 
@@ -394,7 +428,9 @@ impl<'a> Frames<'a> {
     /// died since the last frame.
     pub fn frame(&mut self, state: &State) -> Frame {
         let model = self.model;
-        let fragments = state.fragments(model);
+        // Fragments form only where points fail; without fracture the field is not recorded.
+        let fragments = state.fracture.as_ref().map(|_| state.fragments(model));
+        let fragment_of = fragments.as_ref().map_or(&[][..], |f| &f.of_point[..]);
         let mut events: Vec<(f64, String)> = state.conversion.events[self.conversions..]
             .iter()
             .map(|c| {
@@ -439,8 +475,8 @@ impl<'a> Frames<'a> {
                 ));
             }
             marks = fragments
-                .list
                 .iter()
+                .flat_map(|f| &f.list)
                 .map(|f| FragmentMark {
                     id: f.id as u32,
                     centroid: to_f32(&f.centroid),
@@ -456,12 +492,7 @@ impl<'a> Frames<'a> {
             positions: state.motion.x.iter().map(to_f32).collect(),
             fields: fields(model)
                 .into_iter()
-                .map(|f| {
-                    (
-                        f.name().to_string(),
-                        f.values(model, state, &fragments.of_point),
-                    )
-                })
+                .map(|f| (f.name().to_string(), f.values(model, state, fragment_of)))
                 .collect(),
             history: std::mem::take(&mut self.history),
             fragments: marks,

@@ -751,3 +751,29 @@ fn the_stability_study_writes_its_table_and_chart() {
     assert_clean_failure(code, &err);
     assert!(err.contains("the study sets this itself"), "{err}");
 }
+
+/// A colouring field the run does not record is refused with its key: `R` in an fe run (no RK
+/// points), `fragment` without `[fracture]`.
+#[test]
+fn a_colour_field_the_run_does_not_record_is_refused() {
+    for args in [
+        ["taylor-bar", "--set", "output.color=\"R\""],
+        ["w14-column-blast", "--unset", "fracture"],
+    ] {
+        let (code, _, err) = kcview(&[&["check"][..], &args[..]].concat());
+        assert_clean_failure(code, &err);
+        assert!(
+            err.contains("output.color") && err.contains("is not recorded by this run"),
+            "{args:?}: {err}"
+        );
+    }
+    let (code, out, err) = kcview(&[
+        "check",
+        "taylor-bar",
+        "--set",
+        "method=\"rk\"",
+        "--set",
+        "output.color=\"R\"",
+    ]);
+    assert_eq!(code, 0, "{out}\n{err}");
+}

@@ -3,7 +3,7 @@
 
 mod common;
 
-use kcview::frame::Field;
+use kcview::frame;
 use kcview::record;
 use kcview::run::Outcome;
 use kcview::scenario;
@@ -56,7 +56,19 @@ fn round_trip(method: &str) -> std::collections::BTreeMap<String, Vec<f32>> {
     let last = back.frames.last().unwrap();
     assert_eq!(last.step as u64, state.clock.step);
     let fragments = state.fragments(&model);
-    for field in Field::STATE {
+    let recorded = frame::fields(&model);
+    assert_eq!(
+        last.fields
+            .keys()
+            .collect::<std::collections::BTreeSet<_>>(),
+        recorded
+            .iter()
+            .map(|f| f.name().to_string())
+            .collect::<std::collections::BTreeSet<_>>()
+            .iter()
+            .collect(),
+    );
+    for field in recorded {
         assert_eq!(
             last.fields[field.name()],
             field.values(&model, &state, &fragments.of_point),
@@ -80,11 +92,24 @@ fn round_trip(method: &str) -> std::collections::BTreeMap<String, Vec<f32>> {
     last.fields.clone()
 }
 
+/// An FE run of the elastic bar (no RK points, no fracture, an elastic material) records only
+/// what its scene has: no `R`, `support_radius`, `rk_neighbours`, `fragment`, `failure`,
+/// `plastic_strain` or `temperature`.
 #[test]
 fn recording_holds_the_layout_the_frames_and_the_solver_values() {
     let fields = round_trip("fe");
-    assert!(fields["R"].iter().all(|&r| r == 0.0));
-    assert!(fields["rk_neighbours"].iter().all(|&n| n == 0.0));
+    let names: Vec<&str> = fields.keys().map(String::as_str).collect();
+    assert_eq!(
+        names,
+        [
+            "max_principal_stress",
+            "pressure",
+            "speed",
+            "volume_ratio",
+            "von_mises"
+        ],
+        "{names:?}"
+    );
 }
 
 /// An RK run records which points are RK (R = 1), each point's support radius and its RK

@@ -86,20 +86,27 @@ fn output(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     if s.output.history_every == 0 {
         return bad("output.history_every", "must be at least 1".into());
     }
-    let recorded: Vec<&str> = Field::STATE
-        .into_iter()
-        .chain(Field::MATERIAL.into_iter().filter(|f| {
-            s.material
-                .iter()
-                .any(|m| m.material().is_ok_and(|m| m.variable(f.name()).is_some()))
-        }))
-        .map(Field::name)
+    let materials: Vec<_> = s
+        .material
+        .iter()
+        .filter_map(|m| m.material().ok())
         .collect();
+    let scene = crate::frame::Scene {
+        rk: s.method != Method::Fe,
+        fracture: s.fracture.is_some(),
+        rebase: s.method != Method::Fe && s.solver.rebase,
+    };
+    let recorded: Vec<&str> = crate::frame::recorded_fields(scene, |name| {
+        materials.iter().any(|m| m.variable(name).is_some())
+    })
+    .into_iter()
+    .map(Field::name)
+    .collect();
     if !recorded.contains(&s.output.color.as_str()) {
         return bad(
             "output.color",
             format!(
-                "unknown field '{}'; one of {}",
+                "'{}' is not recorded by this run; one of {}",
                 s.output.color,
                 recorded.join(", ")
             ),
