@@ -3,11 +3,12 @@
 //! The built-in `slab-perforation` at several striking velocities, each run as a slab run
 //! ([`super::slab_run`]: it ends perforated, stopped, at its time cap or on a numerical
 //! failure) in four treatments by default ([`Treatment`]): FE as users know it without failure
-//! and erosion (it tangles), FE with the scene's failure and erosion (crushed material turns
-//! into stress-free debris), RK everywhere, and coupled (crushed material becomes RK continuum
-//! that carries stress until it fails); a fifth, coupled with re-basing, on request. Every run is capped by the collapse limit of the time step
-//! ([`crate::solver::MIN_TIME_STEP_RATIO`], the same for every treatment) and by the slab
-//! run's time cap; there is no wall-time cap. For each run the table holds whether it
+//! and erosion (the crushed concrete stays in the mesh, and the step falls), FE with the
+//! scene's failure and erosion (crushed material turns into stress-free debris), RK everywhere,
+//! and coupled (crushed material becomes RK continuum that carries stress until it fails); a
+//! fifth, coupled with re-basing, on request. Every run is capped by the collapse limit of the
+//! time step ([`crate::solver::MIN_TIME_STEP_RATIO`], the same for every treatment) and by the
+//! slab run's time cap; there is no wall-time cap. For each run the table holds whether it
 //! completed or how it failed (cause and time), its wall time, the mass kept, the mass turned
 //! into free debris, the energy balance, and the residual velocity beside the experiment's
 //! ([`super::HANCHAK_SHOTS`]).
