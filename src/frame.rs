@@ -199,9 +199,8 @@ pub struct Scene {
 /// The per-point fields a run records, in recording order: [`Field::STATE`] less what the
 /// scene cannot have (the RK fields `R`, `support_radius` and `rk_neighbours` without RK
 /// points, `fragment` and `failure` without fracture, `plastic_strain` and `temperature` where
-/// no material has them),
-/// `resets` with re-basing, then the [`Field::MATERIAL`] fields a material has
-/// (`has_variable` of a state variable's name).
+/// no material has them), `resets` with re-basing, then the [`Field::MATERIAL`] fields a
+/// material has (`has_variable` of a state variable's name).
 pub fn recorded_fields(scene: Scene, has_variable: impl Fn(&str) -> bool) -> Vec<Field> {
     let mut fields: Vec<Field> = Field::STATE
         .into_iter()
