@@ -198,16 +198,17 @@ pub struct Scene {
 
 /// The per-point fields a run records, in recording order: [`Field::STATE`] less what the
 /// scene cannot have (the RK fields `R`, `support_radius` and `rk_neighbours` without RK
-/// points, `fragment` and `failure` without fracture, `plastic_strain` and `temperature` where
-/// no material has them), `resets` with re-basing, then the [`Field::MATERIAL`] fields a
-/// material has (`has_variable` of a state variable's name).
+/// points, `fragment` and `failure` without fracture, `temperature` where no material has
+/// it), `resets` with re-basing, then the [`Field::MATERIAL`] fields a material has
+/// (`has_variable` of a state variable's name). `plastic_strain` stays in every run (0 for
+/// materials without it): it is the default `output.color`.
 pub fn recorded_fields(scene: Scene, has_variable: impl Fn(&str) -> bool) -> Vec<Field> {
     let mut fields: Vec<Field> = Field::STATE
         .into_iter()
         .filter(|f| match f {
             Field::Coupling | Field::SupportRadius | Field::RkNeighbours => scene.rk,
             Field::Fragment | Field::Failure => scene.fracture,
-            Field::PlasticStrain | Field::Temperature => has_variable(f.name()),
+            Field::Temperature => has_variable(f.name()),
             _ => true,
         })
         .collect();

@@ -93,8 +93,8 @@ fn round_trip(method: &str) -> std::collections::BTreeMap<String, Vec<f32>> {
 }
 
 /// An FE run of the elastic bar (no RK points, no fracture, an elastic material) records only
-/// what its scene has: no `R`, `support_radius`, `rk_neighbours`, `fragment`, `failure`,
-/// `plastic_strain` or `temperature`.
+/// what its scene has: no `R`, `support_radius`, `rk_neighbours`, `fragment`, `failure` or
+/// `temperature`.
 #[test]
 fn recording_holds_the_layout_the_frames_and_the_solver_values() {
     let fields = round_trip("fe");
@@ -103,6 +103,7 @@ fn recording_holds_the_layout_the_frames_and_the_solver_values() {
         names,
         [
             "max_principal_stress",
+            "plastic_strain",
             "pressure",
             "speed",
             "volume_ratio",
