@@ -167,6 +167,8 @@ pub struct SlabRun {
     pub debris: usize,
     /// A numerical failure's cause and simulated time (s); none when the run did not fail.
     pub failure: Option<(&'static str, f64)>,
+    /// Whether the run was stopped from outside (Ctrl-C) before its end.
+    pub interrupted: bool,
     /// The smallest time step taken over the first.
     pub smallest_step: f64,
     /// The mass of all the fragments over the body's: 1 when no mass is lost.
@@ -310,6 +312,7 @@ pub fn slab_run(
             Outcome::Failed(f) => Some((f.cause(), f.time())),
             _ => None,
         },
+        interrupted: matches!(done.outcome, Outcome::Interrupted),
         smallest_step: state.clock.dt_smallest.0 / state.clock.dt_first,
         mass_kept: fragments.list.iter().map(|f| f.mass).sum::<f64>() / body,
         free_mass: free / body,
@@ -607,6 +610,7 @@ mod tests {
             energy_error: 0.0,
             debris: 0,
             failure: None,
+            interrupted: false,
             smallest_step: 1.0,
             mass_kept: 1.0,
             free_mass: 0.0,

@@ -95,9 +95,9 @@ pub struct StabilityRun {
 
 impl StabilityRun {
     /// Whether the run ended without a numerical failure (perforated, stopped, or at its time
-    /// cap).
+    /// cap); a run interrupted before it decided did not complete.
     pub fn completed(&self) -> bool {
-        self.run.failure.is_none()
+        self.run.failure.is_none() && (self.run.decided || !self.run.interrupted)
     }
 
     /// The measured residual velocity of the experiment's shot at this striking velocity (to
@@ -234,10 +234,14 @@ pub fn stability_chart(
             class("stops in the slab", (30, 90, 200), &|r| {
                 r.run.decided && !r.run.perforated
             }),
-            class("undecided at its cap", (150, 150, 150), &|r| {
-                r.completed() && !r.run.decided
+            class(
+                "undecided at its cap or interrupted",
+                (150, 150, 150),
+                &|r| r.run.failure.is_none() && !r.run.decided,
+            ),
+            class("numerical failure", (210, 40, 40), &|r| {
+                r.run.failure.is_some()
             }),
-            class("numerical failure", (210, 40, 40), &|r| !r.completed()),
         ],
         y_names: treatments
             .iter()
@@ -318,5 +322,20 @@ mod tests {
             |_| {},
         );
         assert!(matches!(refused, Err(StudyError::Override { .. })));
+    }
+
+    /// A run interrupted (Ctrl-C) before it decided is not written as completed: its row says
+    /// `completed = false` with no failure, and its outcome says why.
+    #[test]
+    fn an_interrupted_run_is_not_completed() {
+        let stop = AtomicBool::new(true);
+        let sets = ["mesh.divisions=[4,4,5]".to_string()];
+        let run = StabilityRun {
+            treatment: Treatment::FeErosion,
+            run: slab_run(301.0, 1, &sets, &stop).unwrap(),
+        };
+        assert!(run.run.interrupted && !run.run.decided, "{}", run.run);
+        assert_eq!(run.run.outcome, "interrupted");
+        assert!(!run.completed());
     }
 }
