@@ -223,13 +223,46 @@ impl Material {
     /// Advances the Cauchy stress `sigma` and the history over a step `dt` with rate of
     /// deformation `d` and spin `w` (see the module docs).
     pub fn update(&self, sigma: &mut Mat3, history: &mut [f64], d: &Mat3, w: &Mat3, dt: f64) {
+        self.update_with_length(sigma, history, d, w, dt, None);
+    }
+
+    /// [`Material::update`] at a point of characteristic length `length` (m), which a
+    /// softening regularized by a crack band needs (none: the law without it).
+    pub fn update_with_length(
+        &self,
+        sigma: &mut Mat3,
+        history: &mut [f64],
+        d: &Mat3,
+        w: &Mat3,
+        dt: f64,
+        length: Option<f64>,
+    ) {
         self.rotate(sigma, history, &hughes_winget(w, dt));
-        self.constitutive(sigma, history, &(d * dt), dt);
+        self.constitutive_with_length(sigma, history, &(d * dt), dt, length);
     }
 
     /// The constitutive part of [`Material::update`]: advances the (already rotated) stress by
     /// the strain increment `strain` over `dt`.
     pub fn constitutive(&self, sigma: &mut Mat3, history: &mut [f64], strain: &Mat3, dt: f64) {
+        self.constitutive_with_length(sigma, history, strain, dt, None);
+    }
+
+    /// Whether the update reads the point's characteristic length (a KCC concrete with a crack
+    /// band).
+    pub fn needs_length(&self) -> bool {
+        matches!(self, Material::Kcc(k) if k.crack_band.is_some())
+    }
+
+    /// [`Material::constitutive`] at a point of characteristic length `length` (m; see
+    /// [`Material::update_with_length`]).
+    pub fn constitutive_with_length(
+        &self,
+        sigma: &mut Mat3,
+        history: &mut [f64],
+        strain: &Mat3,
+        dt: f64,
+        length: Option<f64>,
+    ) {
         match self {
             Material::Elastic(e) => {
                 e.add_elastic(sigma, strain);
@@ -253,7 +286,7 @@ impl Material {
             }
             Material::Plastic(p) => p.update(sigma, history, strain, dt),
             Material::Bcj(b) => b.update(sigma, history, strain, dt),
-            Material::Kcc(k) => k.update(sigma, history, strain, dt),
+            Material::Kcc(k) => k.update(sigma, history, strain, dt, length),
         }
     }
 }

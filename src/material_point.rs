@@ -125,6 +125,10 @@ pub struct PathSection {
     /// Number of steps of the axial (or shear) part (default 2000).
     #[serde(default = "default_steps")]
     pub steps: usize,
+    /// The characteristic length the point stands for (m): a material with a crack band
+    /// softens as a band of this width does (none: the law alone, without its crack band).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length: Option<f64>,
 }
 
 fn default_steps() -> usize {
@@ -165,6 +169,9 @@ pub fn parse(
     let p = &file.path;
     positive("path.strain_rate", p.strain_rate)?;
     positive("path.final_strain", p.final_strain)?;
+    if let Some(length) = p.length {
+        positive("path.length", length)?;
+    }
     if p.steps == 0 {
         return Err(invalid("path.steps", "must be at least 1".into()));
     }
@@ -319,7 +326,7 @@ pub fn run(case: &Case) -> (Vec<Row>, Option<DriverError>) {
     let mut rows = vec![point.row()];
     let mut advance = |point: &mut Point, d: Mat3, w: Mat3| -> Result<(), DriverError> {
         point.step += 1;
-        m.update(&mut point.sigma, &mut point.history, &d, &w, dt);
+        m.update_with_length(&mut point.sigma, &mut point.history, &d, &w, dt, p.length);
         point.strain += d * dt;
         point.time += dt;
         if !(point.sigma.iter().all(|x| x.is_finite())
@@ -357,21 +364,28 @@ pub fn run(case: &Case) -> (Vec<Row>, Option<DriverError>) {
                     let mut iso = -confinement / (3.0 * bulk * ramp as f64 * dt);
                     for k in 1..=ramp {
                         let target = -confinement * k as f64 / ramp as f64;
-                        iso = solve(m, &point, dt, iso, target, bulk, |x| diagonal(x, x)).map_err(
-                            |residual| DriverError::Lateral {
-                                step: point.step + 1,
-                                time: point.time,
-                                residual,
-                            },
-                        )?;
+                        iso = solve(m, &point, (dt, p.length), iso, target, bulk, |x| {
+                            diagonal(x, x)
+                        })
+                        .map_err(|residual| DriverError::Lateral {
+                            step: point.step + 1,
+                            time: point.time,
+                            residual,
+                        })?;
                         advance(&mut point, diagonal(iso, iso), Mat3::zeros())?;
                     }
                 }
                 let young = m.elastic().youngs_modulus;
                 for _ in 0..p.steps {
-                    lateral = solve(m, &point, dt, lateral, -confinement, bulk, |x| {
-                        diagonal(rate, x)
-                    })
+                    lateral = solve(
+                        m,
+                        &point,
+                        (dt, p.length),
+                        lateral,
+                        -confinement,
+                        bulk,
+                        |x| diagonal(rate, x),
+                    )
                     .map_err(|residual| DriverError::Lateral {
                         step: point.step + 1,
                         time: point.time,
@@ -379,7 +393,14 @@ pub fn run(case: &Case) -> (Vec<Row>, Option<DriverError>) {
                     })?;
                     let (mut sigma, mut history) = (point.sigma, point.history.clone());
                     let d = diagonal(rate, lateral);
-                    m.update(&mut sigma, &mut history, &d, &Mat3::zeros(), dt);
+                    m.update_with_length(
+                        &mut sigma,
+                        &mut history,
+                        &d,
+                        &Mat3::zeros(),
+                        dt,
+                        p.length,
+                    );
                     let (from, to) = (point.sigma[(0, 0)], sigma[(0, 0)]);
                     if (to - from).abs() > 10.0 * young * (rate * dt).abs() {
                         return Err(DriverError::SnapBack {
@@ -402,13 +423,13 @@ fn diagonal(axial: f64, lateral: f64) -> Mat3 {
     Mat3::from_diagonal(&crate::Vec3::new(axial, lateral, lateral))
 }
 
-/// The lateral rate x at which the lateral stress after a step from `point` with rate of
+/// The lateral rate x at which the lateral stress after a step (of `dt` at a point of `length`) from `point` with rate of
 /// deformation `d(x)` equals `target`: Newton's method with a finite-difference slope,
 /// safeguarded by bisection once a bracket is known. `Err` carries the residual left.
 fn solve(
     m: &Material,
     point: &Point,
-    dt: f64,
+    (dt, length): (f64, Option<f64>),
     guess: f64,
     target: f64,
     bulk: f64,
@@ -417,7 +438,7 @@ fn solve(
     let after = |x: f64| {
         let mut sigma = point.sigma;
         let mut history = point.history.clone();
-        m.update(&mut sigma, &mut history, &d(x), &Mat3::zeros(), dt);
+        m.update_with_length(&mut sigma, &mut history, &d(x), &Mat3::zeros(), dt, length);
         sigma
     };
     let lateral = |x: f64| after(x)[(1, 1)] - target;

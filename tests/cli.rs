@@ -268,6 +268,48 @@ fn sizes_and_cadences_beyond_reason_are_refused() {
     );
 }
 
+/// The crack band's inputs name their field: a fracture energy without the crack band, or
+/// one that is not positive, and a crack band on an η table whose softening never ends.
+#[test]
+fn crack_band_inputs_are_checked() {
+    let cases: [(&[&str], &str); 3] = [
+        (
+            &["material.0.fracture_energy=140.0"],
+            "material[0].fracture_energy: is read only with crack_band = true",
+        ),
+        (
+            &[
+                "material.0.crack_band=true",
+                "material.0.compressive_fracture_energy=-1.0",
+            ],
+            "material[0].compressive_fracture_energy",
+        ),
+        (
+            &[
+                "material.0.crack_band=true",
+                "material.0.eta=[0.0, 0.85, 0.97, 0.99, 1.0, 0.99, 0.97, 0.5, 0.1, 0.05, 0.05, 0.05, 0.05]",
+            ],
+            "material[0].crack_band: needs η to fall back to 0",
+        ),
+    ];
+    for (sets, expected) in cases {
+        let mut args = vec!["check", "concrete-cylinder"];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        let (code, _, err) = kcview(&args);
+        assert_clean_failure(code, &err);
+        assert!(err.contains(expected), "{sets:?}: {err}");
+    }
+    let (code, _, err) = kcview(&[
+        "check",
+        "concrete-cylinder",
+        "--set",
+        "material.0.crack_band=true",
+    ]);
+    assert_eq!(code, 0, "{err}");
+}
+
 #[test]
 fn an_override_can_supply_a_missing_field() {
     let dir = tempfile::tempdir().unwrap();

@@ -473,6 +473,97 @@ fn kcc_b1_flattens_the_softening() {
     }
 }
 
+/// The energy per unit volume a point dissipates after its peak on a uniaxial path run to zero
+/// stress: the work ∫ σ dε from the peak to the end, plus the elastic energy σ²/2E the peak
+/// held, less what the end holds (J/m³).
+fn dissipated_after_the_peak(c: &Case, rows: &[Row]) -> f64 {
+    let e = c.material.elastic().youngs_modulus;
+    let sign = if rows.last().expect("rows").axial_strain < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    let peak = (0..rows.len())
+        .max_by(|&a, &b| (sign * rows[a].axial_stress).total_cmp(&(sign * rows[b].axial_stress)))
+        .expect("rows");
+    let work: f64 = rows[peak..]
+        .windows(2)
+        .map(|w| {
+            0.5 * (w[0].axial_stress + w[1].axial_stress) * (w[1].axial_strain - w[0].axial_strain)
+        })
+        .sum();
+    let end = rows.last().expect("rows").axial_stress;
+    work + (rows[peak].axial_stress.powi(2) - end * end) / (2.0 * e)
+}
+
+/// The crack band of KCC (`docs/method.md#kcc`) at a material point: past its peak a point of
+/// characteristic length h dissipates G/h per unit volume, so h times what it dissipates from
+/// the peak to zero stress is the fracture energy at every h: G_f = 73 f′c^0.18 N/m (fib Model
+/// Code 2010; 145.07 J/m² at 45.4 MPa) in unconfined tension at h = 5, 10 and 20 mm, G_c =
+/// 8.8 √f′c N/mm (Nakamura & Higai 2001; 59.29 kJ/m²) in unconfined compression at 10, 25 and
+/// 50 mm, each within 1 % (the trapezoidal rule over the driver's steps). Without the crack
+/// band the point dissipates the law's own g in tension ([`Kcc::softening_energy`], the
+/// integral along λ; 913 J/m³), within 2 %.
+#[test]
+fn kcc_crack_band_dissipates_the_fracture_energy_at_any_length() {
+    let fc = 45.4e6;
+    let cases = [
+        (
+            "kcc-unconfined-tension",
+            "0.03",
+            "20000",
+            [5e-3, 10e-3, 20e-3],
+            kcview::material::kcc::fracture_energy_of(fc),
+        ),
+        (
+            "kcc-unconfined-compression",
+            "0.3",
+            "60000",
+            [10e-3, 25e-3, 50e-3],
+            kcview::material::kcc::compressive_fracture_energy_of(fc),
+        ),
+    ];
+    for (name, strain, steps, lengths, energy) in cases {
+        for h in lengths {
+            let c = case(
+                name,
+                &[
+                    "material.crack_band=true",
+                    &format!("path.length={h}"),
+                    &format!("path.final_strain={strain}"),
+                    &format!("path.steps={steps}"),
+                ],
+            );
+            // Near zero stress the lateral condition can no longer be met to the driver's
+            // tolerance; the path may stop there, its energy all dissipated.
+            let (rows, error) = material_point::run(&c);
+            let end = rows.last().expect("rows").axial_stress;
+            assert!(
+                end.abs() < 1e-3 * fc,
+                "{name} at h = {h}: {end} Pa left at the end ({error:?})"
+            );
+            let band = dissipated_after_the_peak(&c, &rows) * h;
+            eprintln!("{name}, h = {h} m: h × dissipation {band:.2} J/m² against {energy:.2}");
+            assert!(
+                (band / energy - 1.0).abs() < 0.01,
+                "{name} at h = {h}: {band} against {energy}"
+            );
+        }
+    }
+    let c = case(
+        "kcc-unconfined-tension",
+        &["path.final_strain=0.03", "path.steps=20000"],
+    );
+    let rows = run(&c);
+    let own = kcc(&c).softening_energy(true).expect("the softening ends")[0];
+    let dissipated = dissipated_after_the_peak(&c, &rows);
+    eprintln!("tension without the crack band: {dissipated:.1} J/m³ against the law's {own:.1}");
+    assert!(
+        (dissipated / own - 1.0).abs() < 0.02,
+        "{dissipated} against {own}"
+    );
+}
+
 /// KCC results do not depend on the step size: 200 against 2000 steps to an axial strain of
 /// 0.0029 in unconfined compression give the same peak stress and peak strain, and the same
 /// stress at an axial strain of 0.0024 (5e-4 past the peak), within 1 %.
@@ -650,4 +741,77 @@ fn driver_paths_on_an_elastic_point() {
         "{}",
         r.axial_stress
     );
+}
+
+/// The issue's 1-D softening bar (`docs/decisions.md#crack-band`): a 200 mm bar of 45.4 MPa
+/// concrete with the crack band (rate effects off), cube elements of h = 20, 10 and 5 mm
+/// (1 × 1 × 200/h), both ends pulled at 0.005 m/s after a 2 ms ramp, the two layers of
+/// points at mid-length 10 % weaker in tension. Once it has separated, the energy it has
+/// dissipated (stress, stabilization and viscous work: the external work less the kinetic
+/// energy) per unit cross-section should be the same at the three resolutions within 5 %.
+/// It is not today: the sub-cell stabilization carries load across the slowly softening
+/// band, and the bar breaks in many places. Run it with
+/// `cargo test --release --test materials softening_bar -- --ignored --nocapture`.
+#[test]
+#[ignore = "fails today: the stabilization carries load across the band (docs/decisions.md#crack-band)"]
+fn softening_bar_dissipates_the_same_energy_at_three_resolutions() {
+    let mut energies = Vec::new();
+    for h in [0.02, 0.01, 0.005] {
+        let n = (0.2 / h) as usize;
+        let text = format!(
+            r#"
+end_time = 20e-3
+[output]
+interval = 1e-3
+color = "damage"
+[mesh]
+type = "block"
+size = [{h}, {h}, 0.2]
+divisions = [1, 1, {n}]
+material = "concrete"
+[[material]]
+name = "concrete"
+model = "kcc"
+density = 2400.0
+compressive_strength = 45.4e6
+rate_effects = false
+crack_band = true
+[[condition]]
+type = "velocity"
+nodes = {{ plane = "z", at = 0.0 }}
+velocity = {{ z = -0.005 }}
+curve = [[0.0, 0.0], [2e-3, 1.0], [1.0, 1.0]]
+[[condition]]
+type = "velocity"
+nodes = {{ plane = "z", at = 0.2 }}
+velocity = {{ z = 0.005 }}
+curve = [[0.0, 0.0], [2e-3, 1.0], [1.0, 1.0]]
+"#
+        );
+        let loaded = kcview::scenario::parse(&text, "softening bar", "softening-bar", &[])
+            .unwrap_or_else(|e| panic!("{e}"));
+        let (mut model, mut state) = loaded.build().unwrap_or_else(|e| panic!("{e}"));
+        let mut weak = model.materials[0].clone();
+        if let Material::Kcc(k) = &mut weak {
+            k.tensile_strength *= 0.9;
+        }
+        model.materials.push(weak);
+        for i in 0..model.points() {
+            let z = model.mesh.nodes[i].z;
+            if (0.1 - 1e-9..0.1 + h + 1e-9).contains(&z) {
+                model.point_material[i] = 1;
+            }
+        }
+        let (outcome, _) = common::run_to_end(&loaded, &model, &mut state, |_| {});
+        assert_eq!(outcome, kcview::run::Outcome::Completed);
+        let e = state.energies(&model);
+        let dissipated = (e.internal + e.stabilization + e.viscous) / (h * h);
+        let g = kcview::material::kcc::fracture_energy_of(45.4e6);
+        eprintln!("h = {h} m: {dissipated:.1} J/m² dissipated (G_f = {g:.1} J/m²)");
+        energies.push(dissipated);
+    }
+    let mean = energies.iter().sum::<f64>() / energies.len() as f64;
+    for e in &energies {
+        assert!((e / mean - 1.0).abs() < 0.05, "{energies:?}");
+    }
 }

@@ -108,6 +108,70 @@ pub struct Kcc {
     pub eos_unloading: [f64; EOS_POINTS],
     /// Whether the strength depends on the strain rate (the DIF).
     pub rate_effects: bool,
+    /// The crack-band regularization of the softening (none: the damage grows as the module
+    /// docs' law has it at every size of point).
+    pub crack_band: Option<CrackBand>,
+}
+
+/// The crack-band regularization of the softening (Bažant & Oh 1983): past the peak, a point
+/// of characteristic length h takes k(h) times the law's plastic strain per unit of damage
+/// where it has lost all its strength, and in proportion to the strength lost between,
+/// dε̄ᵖ = (1 + (k − 1)(1 − η)) (dε̄ᵖ of the law), so that at its peak, where the points around a
+/// band pass before the band forms, the law keeps its own shape. The energy per unit volume
+/// the point then dissipates from the peak to zero stress is g₀ + (k − 1) g₁, with g₀ the
+/// law's own and g₁ the same integral weighted by 1 − η ([`Kcc::softening_energy`]); k is
+/// chosen so that it equals G/h, and a band one point wide dissipates G per unit area at any
+/// h. Tension (p < 0, and the b3 damage at the cutoff) takes G_f, compression G_c.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CrackBand {
+    /// The fracture energy in tension G_f (J/m²).
+    pub tension: f64,
+    /// The fracture energy in compression G_c (J/m²).
+    pub compression: f64,
+    /// [g₀, g₁] in uniaxial tension and in uniaxial compression (J/m³).
+    pub density: [[f64; 2]; 2],
+}
+
+/// The smallest stretch k: a point so large that even k → 0 would dissipate more than G/h
+/// past its peak loses its strength as fast as this allows (the crack band's snap-back limit).
+pub const SMALLEST_STRETCH: f64 = 0.01;
+
+impl CrackBand {
+    /// The regularization of `kcc` with the fracture energies G_f (`tension`) and G_c
+    /// (`compression`, J/m²); none where the law alone dissipates no finite energy past the
+    /// peak (η does not fall back to 0).
+    pub fn of(kcc: &Kcc, tension: f64, compression: f64) -> Option<CrackBand> {
+        let density = [kcc.softening_energy(true)?, kcc.softening_energy(false)?];
+        Some(CrackBand {
+            tension,
+            compression,
+            density,
+        })
+    }
+
+    /// The stretch k of the plastic strain per unit damage where the strength is all lost, in
+    /// tension and in compression, at a point of characteristic length `length` (m).
+    pub fn stretches(&self, length: f64) -> (f64, f64) {
+        let k = |energy: f64, [g0, g1]: [f64; 2]| {
+            (1.0 + (energy / length - g0) / g1).max(SMALLEST_STRETCH)
+        };
+        (
+            k(self.tension, self.density[0]),
+            k(self.compression, self.density[1]),
+        )
+    }
+}
+
+/// The fracture energy in tension G_f = 73 f_cm^0.18 N/m (f_cm in MPa, here f′c) of the fib
+/// Model Code 2010 (eq. 5.1-9), in J/m².
+pub fn fracture_energy_of(fc: f64) -> f64 {
+    73.0 * (fc / 1e6).powf(0.18)
+}
+
+/// The fracture energy in compression G_c = 8.8 √f′c N/mm (f′c in MPa) of Nakamura & Higai
+/// (2001), from the post-peak energy of cylinders of several heights, in J/m².
+pub fn compressive_fracture_energy_of(fc: f64) -> f64 {
+    8.8e3 * (fc / 1e6).sqrt()
 }
 
 /// History layout.
@@ -236,7 +300,81 @@ impl Kcc {
             eos_pressure,
             eos_unloading,
             rate_effects: true,
+            crack_band: None,
         }
+    }
+
+    /// The energy per unit volume the law dissipates (σ : dεᵖ, static, no crack band) from the
+    /// peak to zero stress under uniaxial stress, in tension or in compression, and the same
+    /// integral weighted by the strength lost, 1 − η (J/m³): along λ from λ_m to the first λ
+    /// past it where η is 0, the uniaxial stress σ(λ) on the current surface (the tensile
+    /// meridian in tension, the compressive one in compression) and dε̄ᵖ = (1 + p/f_t)^b dλ,
+    /// with the dilatancy's work −p dε_vᵖ. None if η never falls back to 0 (the softening
+    /// then never ends).
+    pub fn softening_energy(&self, tension: bool) -> Option<[f64; 2]> {
+        let m = self.lambda_m();
+        let end = (0..ETA_POINTS)
+            .find(|&k| self.lambda[k] > m && self.eta[k] == 0.0)
+            .map(|k| self.lambda[k])?;
+        let (fc, ft) = (self.compressive_strength, self.tensile_strength);
+        let sign = if tension { -1.0 } else { 1.0 };
+        let cos3 = if tension { 1.0 } else { -1.0 };
+        // σ − r′ Δσ(p, λ) with p = ±σ/3 rises through 0 once in [0, 2 max(f′c, f_t)].
+        let stress = |lambda: f64| {
+            let excess = |s: f64| {
+                let p = sign * s / 3.0;
+                s - willam_warnke(cos3, self.psi(p)) * self.surface_at(p, lambda)
+            };
+            let (mut lo, mut hi) = (0.0, 2.0 * fc.max(ft));
+            for _ in 0..80 {
+                let mid = 0.5 * (lo + hi);
+                if excess(mid) > 0.0 {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            0.5 * (lo + hi)
+        };
+        let rate = |lambda: f64| {
+            let s = stress(lambda);
+            let p = sign * s / 3.0;
+            let exponent = if p >= 0.0 { self.b[0] } else { self.b[1] };
+            let strain = (1.0 + p / ft).max(0.01).powf(exponent);
+            let h = 1e-2 * fc;
+            let lode = willam_warnke(cos3, self.psi(p));
+            let slope = lode * (self.surface_at(p + h, lambda) - self.surface_at(p - h, lambda))
+                / (2.0 * h);
+            strain * (s - p * self.omega * slope.max(0.0))
+        };
+        // Simpson's rule over each segment of the table between λ_m and the end.
+        let mut knots: Vec<f64> = self
+            .lambda
+            .iter()
+            .copied()
+            .filter(|&l| l > m && l < end)
+            .collect();
+        knots.insert(0, m);
+        knots.push(end);
+        let steps = 64;
+        let mut energy = [0.0; 2];
+        for w in knots.windows(2) {
+            let h = (w[1] - w[0]) / steps as f64;
+            for k in 0..=steps {
+                let weight = if k == 0 || k == steps {
+                    1.0
+                } else if k % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                let lambda = w[0] + k as f64 * h;
+                let r = weight * rate(lambda) * h / 3.0;
+                energy[0] += r;
+                energy[1] += r * (1.0 - self.eta_of(lambda));
+            }
+        }
+        Some(energy)
     }
 
     /// λ_m: the first λ of the table where η reaches its largest value.
@@ -409,8 +547,26 @@ impl Kcc {
     }
 
     /// Advances the (already rotated) Cauchy stress and the history by the strain increment
-    /// `strain` over `dt` (module docs).
-    pub fn update(&self, sigma: &mut Mat3, history: &mut [f64], strain: &Mat3, dt: f64) {
+    /// `strain` over `dt` (module docs) at a point of characteristic length `length` (m; none:
+    /// the law without its crack band, as at a material point).
+    pub fn update(
+        &self,
+        sigma: &mut Mat3,
+        history: &mut [f64],
+        strain: &Mat3,
+        dt: f64,
+        length: Option<f64>,
+    ) {
+        let (stretch_tension, stretch_compression) = match (&self.crack_band, length) {
+            (Some(band), Some(h)) => band.stretches(h),
+            _ => (1.0, 1.0),
+        };
+        // The stretch at the strength lost at the start of the step.
+        let lost = 1.0 - self.eta_of(history[LAMBDA]);
+        let (scale_tension, scale_compression) = (
+            1.0 / (1.0 + (stretch_tension - 1.0) * lost),
+            1.0 / (1.0 + (stretch_compression - 1.0) * lost),
+        );
         let (_, g) = self.moduli();
         let lambda_m = self.lambda_m();
         let ft = self.tensile_strength;
@@ -450,8 +606,12 @@ impl Kcc {
             let dilatancy = self.omega * dp * slope.max(0.0);
             let (p, k_unload) = self.eos(ev - ep_v0 - dilatancy, &mut compaction);
             let bracket = (1.0 + p / (rf * ft)).max(0.01);
-            let exponent = if p >= 0.0 { self.b[0] } else { self.b[1] };
-            let d_lambda = dp / (rf * bracket.powf(exponent));
+            let (exponent, scale) = if p >= 0.0 {
+                (self.b[0], scale_compression)
+            } else {
+                (self.b[1], scale_tension)
+            };
+            let d_lambda = soften(lambda0, dp / (rf * bracket.powf(exponent)), scale, lambda_m);
             let r = willam_warnke(cos3, self.psi(p / rf));
             Returned {
                 q: r * rf * self.surface_at(p / rf, lambda0 + d_lambda),
@@ -504,7 +664,8 @@ impl Kcc {
             p = cutoff;
             let ratio = if p != 0.0 { q / p.abs() } else { 0.0 };
             if ratio < 0.1 {
-                d_lambda_t += self.b[2] * (1.0 - ratio / 0.1) * excess;
+                let volumetric = self.b[2] * (1.0 - ratio / 0.1) * excess;
+                d_lambda_t += soften(lambda_now, volumetric, scale_tension, lambda_m);
             }
         }
         let lambda_t = lambda_t0 + d_lambda_t;
@@ -525,6 +686,14 @@ impl Kcc {
         let r = willam_warnke(cos3, self.psi(p / rf));
         history[STRENGTH] = r * rf * self.surface_at(p / rf, lambda);
     }
+}
+
+/// The damage increment `d_lambda` of the law from λ = `lambda`, with its part past the peak
+/// λ_m = `peak` taken `scale` times (the crack band; before the peak the hardening is the
+/// law's own).
+fn soften(lambda: f64, d_lambda: f64, scale: f64, peak: f64) -> f64 {
+    let before = (peak - lambda).clamp(0.0, d_lambda);
+    before + scale * (d_lambda - before)
 }
 
 /// The state a trial plastic strain increment returns to.

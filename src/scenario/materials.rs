@@ -7,7 +7,7 @@ use super::document::invalid;
 use super::schema::default_temperature;
 use super::validate::{non_negative, positive};
 use super::ScenarioError;
-use crate::material::kcc::{EOS_POINTS, ETA_POINTS};
+use crate::material::kcc::{self, EOS_POINTS, ETA_POINTS};
 use crate::material::{Bcj, Elastic, Hardening, Kcc, Material, Plastic};
 
 /// A material (SI units).
@@ -137,6 +137,19 @@ pub struct KccSection {
     /// Strength raised by the strain rate (DIF; default true).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rate_effects: Option<bool>,
+    /// The softening regularized by each point's characteristic length, so that a band of
+    /// points dissipates the fracture energies whatever their size ([`kcc::CrackBand`];
+    /// default false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crack_band: Option<bool>,
+    /// The fracture energy in tension G_f (J/m²; default 73 f′c^0.18 N/m with f′c in MPa, fib
+    /// Model Code 2010).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fracture_energy: Option<f64>,
+    /// The fracture energy in compression G_c (J/m²; default 8.8 √f′c N/mm with f′c in MPa,
+    /// Nakamura & Higai 2001).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compressive_fracture_energy: Option<f64>,
 }
 
 /// BCJ parameters: a preset, with any field given replacing the preset's value. Without a
@@ -262,6 +275,7 @@ impl MaterialSection {
         if let MaterialSection::Kcc(k) = self {
             positive(file, &f("compressive_strength"), k.compressive_strength)?;
             k.check_tables(file, prefix)?;
+            k.check_crack_band(file, prefix)?;
         }
         let material = self.material().map_err(|field| {
             invalid(
@@ -575,7 +589,55 @@ impl KccSection {
         let nu = self.poisson_ratio.unwrap_or(k.elastic.poisson_ratio);
         k.elastic.poisson_ratio = nu;
         k.elastic.youngs_modulus = 3.0 * k.eos_unloading[0] * (1.0 - 2.0 * nu);
+        if self.crack_band.unwrap_or(false) {
+            let (tension, compression) = self.fracture_energies();
+            k.crack_band = kcc::CrackBand::of(&k, tension, compression);
+        }
         k
+    }
+
+    /// G_f and G_c: given, or from f′c.
+    fn fracture_energies(&self) -> (f64, f64) {
+        let fc = self.compressive_strength;
+        (
+            self.fracture_energy
+                .unwrap_or_else(|| kcc::fracture_energy_of(fc)),
+            self.compressive_fracture_energy
+                .unwrap_or_else(|| kcc::compressive_fracture_energy_of(fc)),
+        )
+    }
+
+    /// The crack band's inputs: positive fracture energies, given only with it, and a law
+    /// whose softening ends (η back to 0 past its peak).
+    fn check_crack_band(&self, file: &str, prefix: &str) -> Result<(), ScenarioError> {
+        let f = |name: &str| format!("{prefix}{name}");
+        let given = [
+            ("fracture_energy", self.fracture_energy),
+            (
+                "compressive_fracture_energy",
+                self.compressive_fracture_energy,
+            ),
+        ];
+        for (name, v) in given {
+            if let Some(v) = v {
+                positive(file, &f(name), v)?;
+                if !self.crack_band.unwrap_or(false) {
+                    return Err(invalid(
+                        file,
+                        &f(name),
+                        "is read only with crack_band = true",
+                    ));
+                }
+            }
+        }
+        if self.crack_band.unwrap_or(false) && self.resolve().crack_band.is_none() {
+            return Err(invalid(
+                file,
+                &f("crack_band"),
+                "needs η to fall back to 0 after its peak (the softening must end for a fracture energy to be finite)",
+            ));
+        }
+        Ok(())
     }
 
     /// The tables' lengths and order, and the equation of state's first slope.

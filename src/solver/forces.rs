@@ -53,6 +53,8 @@ struct PointUpdate<'a> {
     failed: Option<&'a [bool]>,
     /// The points' bases, once some point has been re-based ([`crate::rebase`]).
     bases: Option<&'a [Option<crate::rebase::Basis>]>,
+    /// The coupling field R.
+    coupling: &'a [f64],
 }
 
 /// What the sub-cells of a point need from its stress update over a step.
@@ -91,6 +93,7 @@ fn update_points(model: &Model, state: &mut State, dt: f64) {
             .stencils
             .as_ref()
             .and_then(|s| s.bases.as_deref()),
+        coupling: &state.conversion.coupling,
     };
     let points = &mut state.points;
     let mut subcell_slices = split_by_offsets(&mut points.subcell_tensor, &ni.subcell_offsets);
@@ -112,6 +115,24 @@ fn update_points(model: &Model, state: &mut State, dt: f64) {
 }
 
 impl PointUpdate<'_> {
+    /// The characteristic length of point i for a crack band (m): the reference length of its
+    /// elements as an FE point, the spacing its kernel support spans as an RK point (the
+    /// geometric mean of the support's semi-axes over c, from its last basis once re-based),
+    /// blended by R between.
+    fn band_length(&self, i: usize) -> f64 {
+        let fe = self.model.point_length[i];
+        let r = self.coupling.get(i).copied().unwrap_or(0.0);
+        let Some(rk) = self.model.rk.as_ref().filter(|_| r > 0.0) else {
+            return fe;
+        };
+        let support = self
+            .bases
+            .and_then(|b| b[i].as_ref())
+            .map_or(&rk.support[i], |b| &b.support);
+        let spacing = support.metric.determinant().powf(-1.0 / 6.0) / rk.normalized_support;
+        (1.0 - r) * fe + r * spacing
+    }
+
     /// Point i: F, the stress update, the stabilization and the force tensor; on an
     /// inverted deformation gradient, sets `work.inverted` and stops.
     fn point(
@@ -235,7 +256,8 @@ impl PointUpdate<'_> {
         let history = &mut history[..material.variables().len()];
         material.rotate(sigma, history, &rotation);
         let before = *sigma;
-        material.constitutive(sigma, history, &(d * dt), dt);
+        let length = material.needs_length().then(|| self.band_length(i));
+        material.constitutive_with_length(sigma, history, &(d * dt), dt, length);
         if failed {
             *sigma = crate::fracture::failed_stress(sigma);
         }
