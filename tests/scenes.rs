@@ -26,7 +26,8 @@ fn every_built_in_scenario_runs_a_few_steps() {
 #[test]
 fn cylinder_peaks_at_its_strength_at_every_discretization() {
     for (n, _) in CYLINDER_CHART_A {
-        let run = study::cylinder_run(n, CYLINDER_CHART_B, 2, &["end_time=3e-3".into()]).unwrap();
+        let run = study::cylinder_run(n, (CYLINDER_CHART_B, false), 2, &["end_time=3e-3".into()])
+            .unwrap();
         assert_eq!(run.outcome, kcview::run::Outcome::Completed, "{n}");
         let k = run.peak();
         let (strain, stress) = run.curve[k];

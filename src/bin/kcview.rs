@@ -235,7 +235,8 @@ enum Study {
         overrides: Overrides,
     },
     /// The concrete-cylinder charts of Wu et al. (2013): engineering stress–strain of four
-    /// discretizations, (a) each with its own b1, (b) all with b1 = 0.62.
+    /// discretizations, (a) each with its own b1, (b) all with b1 = 0.62, (c) all with b1 = 1.6
+    /// and the crack band.
     Cylinder {
         /// Solver threads (default: all cores).
         #[arg(long)]
@@ -791,7 +792,7 @@ fn accuracy(
     Ok(ExitCode::SUCCESS)
 }
 
-/// `kcview study cylinder`: the runs of charts (a) and (b), a line per run as it ends, then
+/// `kcview study cylinder`: the runs of charts (a), (b) and (c), a line per run as it ends, then
 /// the table and the charts.
 fn cylinder(
     threads: Option<usize>,
@@ -800,11 +801,17 @@ fn cylinder(
 ) -> Result<ExitCode, CliError> {
     use kcview::study::CylinderRun;
     let (png, threads) = chart_and_threads(csv, threads)?;
-    let mut cases: Vec<(usize, f64)> = study::CYLINDER_CHART_A.to_vec();
+    let mut cases: Vec<(usize, f64, bool)> = study::CYLINDER_CHART_A
+        .iter()
+        .map(|&(n, b1)| (n, b1, false))
+        .collect();
     for (n, _) in study::CYLINDER_CHART_A {
-        if !cases.contains(&(n, study::CYLINDER_CHART_B)) {
-            cases.push((n, study::CYLINDER_CHART_B));
+        if !cases.contains(&(n, study::CYLINDER_CHART_B, false)) {
+            cases.push((n, study::CYLINDER_CHART_B, false));
         }
+    }
+    for (n, _) in study::CYLINDER_CHART_A {
+        cases.push((n, study::CYLINDER_CHART_C, true));
     }
     println!(
         "kcview study cylinder: concrete-cylinder, {} runs on {}",
@@ -813,9 +820,11 @@ fn cylinder(
     );
     let bar = runs_bar(cases.len());
     let mut runs: Vec<CylinderRun> = Vec::new();
-    for &(n, b1) in &cases {
-        bar.set_message(format!("{n} × {}, b1 = {b1}", 4 * n));
-        let run = study::cylinder_run(n, b1, threads, overrides).inspect_err(|_| bar.abandon())?;
+    for &(n, b1, band) in &cases {
+        let label = if band { ", crack band" } else { "" };
+        bar.set_message(format!("{n} × {}, b1 = {b1}{label}", 4 * n));
+        let run = study::cylinder_run(n, (b1, band), threads, overrides)
+            .inspect_err(|_| bar.abandon())?;
         if runs.is_empty() {
             bar.suspend(|| println!("  {}", study::PlatenSpeed(run.platen_speed)));
         }
@@ -824,26 +833,44 @@ fn cylinder(
         runs.push(run);
     }
     bar.finish_and_clear();
-    let find = |n: usize, b1: f64| {
+    let find = |n: usize, b1: f64, band: bool| {
         runs.iter()
-            .find(|r| r.resolution == n && r.b1 == b1)
+            .find(|r| r.resolution == n && r.b1 == b1 && r.crack_band == band)
             .expect("every case ran")
     };
-    let a: Vec<&CylinderRun> = study::CYLINDER_CHART_A
-        .iter()
-        .map(|&(n, b1)| find(n, b1))
-        .collect();
-    let b: Vec<&CylinderRun> = study::CYLINDER_CHART_A
-        .iter()
-        .map(|&(n, _)| find(n, study::CYLINDER_CHART_B))
-        .collect();
+    let chart = |b1: Option<f64>, band: bool| -> Vec<&CylinderRun> {
+        study::CYLINDER_CHART_A
+            .iter()
+            .map(|&(n, own)| find(n, b1.unwrap_or(own), band))
+            .collect()
+    };
+    let (a, b, c) = (
+        chart(None, false),
+        chart(Some(study::CYLINDER_CHART_B), false),
+        chart(Some(study::CYLINDER_CHART_C), true),
+    );
+    println!(
+        "  chart (c): peaks at strain {} (the chart ends at {:.4}); work per unit cross-section from the peak to the end {} kJ/m²",
+        c.iter()
+            .map(|r| format!("{:.5}", r.curve[r.peak()].0))
+            .collect::<Vec<_>>()
+            .join(", "),
+        c.iter()
+            .filter_map(|r| r.curve.last().map(|p| p.0))
+            .fold(0.0, f64::max),
+        c.iter()
+            .map(|r| format!("{:.2}", r.work_after_peak() / 1e3))
+            .collect::<Vec<_>>()
+            .join(", "),
+    );
     let table: Vec<(char, &CylinderRun)> = a
         .iter()
         .map(|&r| ('a', r))
         .chain(b.iter().map(|&r| ('b', r)))
+        .chain(c.iter().map(|&r| ('c', r)))
         .collect();
     study::write(csv, &study::cylinder_csv(&table))?;
-    study::cylinder_chart(&png, &a, &b)?;
+    study::cylinder_chart(&png, &a, &b, &c)?;
     println!("  wrote {} and {}", csv.display(), png.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -5,7 +5,9 @@
 //! ([`CYLINDER_CHART_A`], the coarsest mesh the smallest b1: a coarser mesh spreads the
 //! localized crushing over a larger volume, so it needs a steeper softening to dissipate the
 //! same energy), chart (b) runs the same four at b1 = 0.62, which shows how the softening
-//! depends on the mesh. Resolution n is n elements across the radius and 4 n along the height,
+//! depends on the mesh; chart (c) runs the four with one parameter set, the generated b1 = 1.6
+//! and the crack band (`docs/method.md#crack-band`), which scales the softening by each
+//! point's size instead. Resolution n is n elements across the radius and 4 n along the height,
 //! so the elements are about as tall as they are wide. The engineering stress is the platen's
 //! reaction over the initial cross-section (the body's volume over its height), the strain the
 //! platen's travel over the height.
@@ -22,6 +24,9 @@ use super::{load_with, StudyError};
 pub const CYLINDER_CHART_A: [(usize, f64); 4] = [(3, 0.40), (4, 0.62), (6, 0.72), (8, 0.85)];
 /// Chart (b) of the cylinder study: every discretization at this b1.
 pub const CYLINDER_CHART_B: f64 = 0.62;
+/// Chart (c) of the cylinder study: every discretization at this b1 (the generated one), with
+/// the crack band.
+pub const CYLINDER_CHART_C: f64 = 1.6;
 /// The platen speed of the laboratory test Wu et al. (2013) model (m/s).
 pub const CYLINDER_TEST_SPEED: f64 = 25.4e-3;
 
@@ -32,6 +37,10 @@ pub struct CylinderRun {
     pub resolution: usize,
     /// KCC's compressive damage exponent.
     pub b1: f64,
+    /// Whether the softening is regularized by the crack band.
+    pub crack_band: bool,
+    /// The cylinder's height (m).
+    pub height: f64,
     /// Points of the model.
     pub points: usize,
     /// Steps taken.
@@ -62,6 +71,17 @@ impl CylinderRun {
             .unwrap_or(0)
     }
 
+    /// The work per unit cross-section the platen does from the peak to the curve's end (J/m²):
+    /// height × ∫ σ dε.
+    pub fn work_after_peak(&self) -> f64 {
+        let k = self.peak();
+        self.height
+            * self.curve[k..]
+                .windows(2)
+                .map(|w| 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0))
+                .sum::<f64>()
+    }
+
     /// The stress at `strain` (Pa), interpolated; none past the end of the curve.
     pub fn stress_at(&self, strain: f64) -> Option<f64> {
         let k = self.curve.partition_point(|p| p.0 < strain);
@@ -84,10 +104,11 @@ impl std::fmt::Display for CylinderRun {
         };
         write!(
             f,
-            "{} × {:<3} b1 = {:<4} {:>6} points {:>6} steps {:>7.1} s   peak {:.2} MPa ({:+.1} % of f′c) at strain {:.5}; kinetic/internal {:.1e}, base/platen {:.3} there; stress at strain 0.0025 / 0.0035: {} / {} MPa; energy error {:.1e}   {}",
+            "{} × {:<3} b1 = {:<4}{} {:>6} points {:>6} steps {:>7.1} s   peak {:.2} MPa ({:+.1} % of f′c) at strain {:.5}; kinetic/internal {:.1e}, base/platen {:.3} there; stress at strain 0.0025 / 0.0035: {} / {} MPa; work after the peak {:.2} kJ/m²; energy error {:.1e}   {}",
             self.resolution,
             4 * self.resolution,
             self.b1,
+            if self.crack_band { ", crack band" } else { "" },
             self.points,
             self.steps,
             self.seconds,
@@ -98,6 +119,7 @@ impl std::fmt::Display for CylinderRun {
             self.equilibrium.get(k).copied().unwrap_or(f64::NAN),
             after(0.0025),
             after(0.0035),
+            self.work_after_peak() / 1e3,
             self.energy_error,
             run::outcome_text(&self.outcome)
         )
@@ -119,11 +141,11 @@ impl std::fmt::Display for PlatenSpeed {
     }
 }
 
-/// Runs the built-in concrete cylinder at `resolution` with `b1`, on `threads` threads, with
-/// `overrides` applied after the study's own.
+/// Runs the built-in concrete cylinder at `resolution` with `b1` (and the crack band, with
+/// `crack_band`), on `threads` threads, with `overrides` applied after the study's own.
 pub fn cylinder_run(
     resolution: usize,
-    b1: f64,
+    (b1, crack_band): (f64, bool),
     threads: usize,
     overrides: &[String],
 ) -> Result<CylinderRun, StudyError> {
@@ -134,6 +156,7 @@ pub fn cylinder_run(
         format!("mesh.radial_divisions={resolution}"),
         format!("mesh.axial_divisions={}", 4 * resolution),
         format!("material.0.b1={b1}"),
+        format!("material.0.crack_band={crack_band}"),
     ];
     let loaded = load_with(&mut all, overrides, "concrete-cylinder")?;
     let strength = loaded
@@ -167,6 +190,8 @@ pub fn cylinder_run(
     Ok(CylinderRun {
         resolution,
         b1,
+        crack_band,
+        height,
         platen_speed,
         strength,
         points: done.model.points(),
@@ -196,15 +221,16 @@ fn cylinder_supports(model: &crate::solver::Model) -> Option<(usize, usize)> {
 /// The cylinder study's table: every sample of every run, with the chart it belongs to.
 pub fn cylinder_csv(runs: &[(char, &CylinderRun)]) -> String {
     let mut out = String::from(
-        "chart,radial_divisions,axial_divisions,b1,strain,stress_mpa,kinetic_over_internal,base_over_platen\n",
+        "chart,radial_divisions,axial_divisions,b1,crack_band,strain,stress_mpa,kinetic_over_internal,base_over_platen\n",
     );
     for (chart, r) in runs {
         for (k, (e, s)) in r.curve.iter().enumerate() {
             out += &format!(
-                "{chart},{},{},{},{e:.6e},{:.5},{:.4e},{:.5}\n",
+                "{chart},{},{},{},{},{e:.6e},{:.5},{:.4e},{:.5}\n",
                 r.resolution,
                 4 * r.resolution,
                 r.b1,
+                r.crack_band,
                 s / 1e6,
                 r.kinetic_ratio[k],
                 r.equilibrium[k],
@@ -215,11 +241,12 @@ pub fn cylinder_csv(runs: &[(char, &CylinderRun)]) -> String {
 }
 
 /// The cylinder study's charts side by side: (a) the discretizations at their own b1, (b)
-/// all at [`CYLINDER_CHART_B`].
+/// all at [`CYLINDER_CHART_B`], (c) all at [`CYLINDER_CHART_C`] with the crack band.
 pub fn cylinder_chart(
     path: &Path,
     a: &[&CylinderRun],
     b: &[&CylinderRun],
+    c: &[&CylinderRun],
 ) -> Result<(), ChartError> {
     let series = |runs: &[&CylinderRun]| {
         runs.iter()
@@ -242,8 +269,12 @@ pub fn cylinder_chart(
         &[
             panel("(a) b1 per discretization", a),
             panel(&format!("(b) b1 = {CYLINDER_CHART_B} for all"), b),
+            panel(
+                &format!("(c) b1 = {CYLINDER_CHART_C} for all, crack band"),
+                c,
+            ),
         ],
-        1400,
+        2100,
         560,
     )
 }
