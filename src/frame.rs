@@ -240,6 +240,29 @@ pub fn to_f32(x: &Vec3) -> [f32; 3] {
     [x.x as f32, x.y as f32, x.z as f32]
 }
 
+/// The fields of a model's frames that are constant over its run by construction: `R`
+/// without triggers (nothing converts), `support_radius` without triggers or re-basing (the
+/// supports never change), `rk_neighbours` without triggers, re-basing or fracture (no link
+/// breaks), and `plastic_strain` where no material has it (0 everywhere).
+pub fn constant_fields(model: &Model) -> Vec<Field> {
+    let fixed_rk = model.rk.as_ref().filter(|rk| rk.triggers.is_empty());
+    let fixed_support = fixed_rk.filter(|rk| rk.rebase_strain.is_none());
+    let plastic = model
+        .materials
+        .iter()
+        .any(|m| m.variable("plastic_strain").is_some());
+    fields(model)
+        .into_iter()
+        .filter(|f| match f {
+            Field::Coupling => fixed_rk.is_some(),
+            Field::SupportRadius => fixed_support.is_some(),
+            Field::RkNeighbours => fixed_support.is_some() && model.fracture.is_none(),
+            Field::PlasticStrain => !plastic,
+            _ => false,
+        })
+        .collect()
+}
+
 /// What a run records once, before the first frame.
 pub fn setup(loaded: &Loaded, model: &Model, first_dt: f64, threads: usize) -> Setup {
     let (lo, hi) = model.mesh.bounds();
@@ -303,6 +326,10 @@ pub fn setup(loaded: &Loaded, model: &Model, first_dt: f64, threads: usize) -> S
         categorical_fields: Field::STATE
             .into_iter()
             .filter(|f| f.categorical())
+            .map(|f| f.name().to_string())
+            .collect(),
+        static_fields: constant_fields(model)
+            .into_iter()
             .map(|f| f.name().to_string())
             .collect(),
         body_mass: model.mass.iter().sum(),

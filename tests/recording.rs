@@ -163,3 +163,30 @@ fn recording_holds_the_projectile() {
         "travel {travel} against {expected}"
     );
 }
+
+/// The fields constant by construction, which the recording logs once, static: `plastic_strain`
+/// of an elastic material; in an RK run without triggers also `R`, `support_radius` and
+/// `rk_neighbours` (with re-basing only `R`: the supports follow the material); none in a
+/// coupled run that converts and fractures (`slab-perforation`, KCC).
+#[test]
+fn constant_fields_are_those_the_run_cannot_change() {
+    let names = |name: &str, sets: &[&str]| -> Vec<&'static str> {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let loaded = scenario::load(name, &sets).unwrap();
+        let (model, _) = loaded.build().unwrap();
+        frame::constant_fields(&model)
+            .into_iter()
+            .map(|f| f.name())
+            .collect()
+    };
+    assert_eq!(names("elastic-bar", &["method=\"fe\""]), ["plastic_strain"]);
+    assert_eq!(
+        names("elastic-bar", &["method=\"rk\""]),
+        ["R", "plastic_strain", "support_radius", "rk_neighbours"]
+    );
+    assert_eq!(
+        names("elastic-bar", &["method=\"rk\"", "solver.rebase=true"]),
+        ["R", "plastic_strain"]
+    );
+    assert!(names("slab-perforation", &["mesh.divisions=[4,4,5]"]).is_empty());
+}

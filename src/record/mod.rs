@@ -12,7 +12,7 @@
 //! | entity path | content |
 //! |---|---|
 //! | `world` | `ViewCoordinates::RIGHT_HAND_Z_UP` and an `AnnotationContext` (material class id → name, colour), static |
-//! | `world/points` | `Points3D`: positions and colours per frame, radii and class ids static; a `Sim` archetype with one f32 component per field (`Sim:R`, `Sim:plastic_strain`, ...); one colour variant per extra colour field (`PlasticStrainColors:colors`, ...) |
+//! | `world/points` | `Points3D`: positions and colours per frame, radii and class ids static; a `Sim` archetype with one f32 component per field (`Sim:R`, `Sim:plastic_strain`, ...); one colour variant per extra colour field (`PlasticStrainColors:colors`, ...); the fields constant by construction ([`Setup::static_fields`]) and their variants once, static |
 //! | `world/fe_surface` | `Mesh3D`: triangle indices at the first frame and again whenever elements die (temporal: static ones would hide the updates); vertex positions (all points) and vertex colours per frame |
 //! | `world/rigid/wall_{i}` | square outline (`LineStrips3D`) and a two-triangle `Mesh3D`, static |
 //! | `world/fragments` | `Points3D` per frame: one point per fragment at its centroid, radius from its mass, in its fragment colour; pieces of more than one point labelled with id, mass and points |
@@ -131,6 +131,9 @@ pub struct Setup {
     pub color_fields: Vec<String>,
     /// Colour fields drawn by category (one hue per value) rather than by the turbo map.
     pub categorical_fields: Vec<String>,
+    /// Fields constant over the run by construction: logged once, static, with their colour
+    /// variants (static data would hide any later update, so only these).
+    pub static_fields: Vec<String>,
     /// Mass of the body (kg), the scale of the fragment-mass histogram.
     pub body_mass: f64,
     /// Names of the series under `metrics/energy/*` (blueprint and `SeriesLines` styling).

@@ -25,7 +25,7 @@ pub struct ReadBack {
     pub texts: BTreeMap<String, Vec<(i64, String)>>,
 }
 
-/// One `world/points` row read back.
+/// One `world/points` row read back, with the static fields (logged once) in every frame.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ReadFrame {
     /// Step of the row.
@@ -57,6 +57,7 @@ pub fn read_rrd(path: &Path) -> Result<ReadBack, RecordError> {
     let mut read = ReadBack::default();
     let mut frames: BTreeMap<i64, ReadFrame> = BTreeMap::new();
     let mut scalars: BTreeMap<String, Vec<(i64, f64)>> = BTreeMap::new();
+    let mut static_fields: BTreeMap<String, Vec<f32>> = BTreeMap::new();
     for message in messages {
         let LogMsg::ArrowMsg(store_id, arrow) = message.map_err(decode_err)? else {
             continue;
@@ -71,6 +72,13 @@ pub fn read_rrd(path: &Path) -> Result<ReadBack, RecordError> {
         let entity = chunk.entity_path().to_string();
         read.entity_paths.insert(entity.clone());
         if chunk.is_static() {
+            if entity == points_path {
+                for (component, field) in sim_components(&chunk) {
+                    if let Some(slice) = chunk.iter_slices::<f32>(component).next() {
+                        static_fields.insert(field, slice.to_vec());
+                    }
+                }
+            }
             continue;
         }
         if entity == points_path {
@@ -80,15 +88,7 @@ pub fn read_rrd(path: &Path) -> Result<ReadBack, RecordError> {
             {
                 frame_entry(&mut frames, time.as_i64()).positions = slice.to_vec();
             }
-            let sim_components: Vec<(ComponentIdentifier, String)> = chunk
-                .component_descriptors()
-                .filter(|d| d.archetype.is_some_and(|a| a.as_str() == SIM_ARCHETYPE))
-                .filter_map(|d| {
-                    let field = d.component.as_str().strip_prefix("Sim:")?;
-                    Some((d.component, field.to_owned()))
-                })
-                .collect();
-            for (component, field) in sim_components {
+            for (component, field) in sim_components(&chunk) {
                 for ((time, _), slice) in chunk
                     .iter_component_indices(step, component)
                     .zip(chunk.iter_slices::<f32>(component))
@@ -122,9 +122,30 @@ pub fn read_rrd(path: &Path) -> Result<ReadBack, RecordError> {
     for series in scalars.values_mut() {
         series.sort_by_key(|&(step, _)| step);
     }
+    // A static field holds in every frame.
+    for frame in frames.values_mut() {
+        for (field, values) in &static_fields {
+            frame
+                .fields
+                .entry(field.clone())
+                .or_insert_with(|| values.clone());
+        }
+    }
     read.frames = frames.into_values().collect();
     read.scalars = scalars;
     Ok(read)
+}
+
+/// The `Sim:*` components of a `world/points` chunk, with their field names.
+fn sim_components(chunk: &Chunk) -> Vec<(ComponentIdentifier, String)> {
+    chunk
+        .component_descriptors()
+        .filter(|d| d.archetype.is_some_and(|a| a.as_str() == SIM_ARCHETYPE))
+        .filter_map(|d| {
+            let field = d.component.as_str().strip_prefix("Sim:")?;
+            Some((d.component, field.to_owned()))
+        })
+        .collect()
 }
 
 /// The frame read back at `step`, created empty if new.

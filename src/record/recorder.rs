@@ -72,6 +72,8 @@ pub(super) struct Recorder {
     first_triangles: Option<Vec<[u32; 3]>>,
     static_len_checks: Vec<(&'static str, usize)>,
     colorings: Vec<Coloring>,
+    /// Fields logged once, static, with the first frame.
+    static_fields: BTreeSet<String>,
     frames: usize,
     body_mass: f64,
 }
@@ -157,6 +159,7 @@ impl Recorder {
                 ("material_ids", setup.material_ids.len()),
             ],
             colorings,
+            static_fields: setup.static_fields.iter().cloned().collect(),
             frames: 0,
             body_mass: setup.body_mass,
         };
@@ -424,30 +427,55 @@ impl Recorder {
         if let Some(default_colors) = colors.first() {
             points = points.with_colors(default_colors.iter().copied());
         }
+        // The constant fields and their colour variants go out once, static, with the first
+        // frame; the others with every frame.
+        let first = self.frames == 0;
         let mut sim = DynamicArchetype::new(SIM_ARCHETYPE);
+        let mut constant = DynamicArchetype::new(SIM_ARCHETYPE);
         for (name, values) in frame.fields {
+            let is_static = self.static_fields.contains(&name);
+            if is_static && !first {
+                continue;
+            }
             let component = ComponentIdentifier::try_new(&name)
                 .map_err(|e| self.invalid(format!("field {name:?}: {e}")))?;
-            sim = sim.with_component_from_data(component, Arc::new(Float32Array::from(values)));
+            let data = Arc::new(Float32Array::from(values));
+            if is_static {
+                constant = constant.with_component_from_data(component, data);
+            } else {
+                sim = sim.with_component_from_data(component, data);
+            }
         }
-        let variants: Vec<DynamicArchetype> = self
-            .colorings
-            .iter()
-            .zip(&colors)
-            .filter_map(|(coloring, colors)| {
-                coloring.variant.map(|archetype| {
-                    DynamicArchetype::new(archetype).with_component::<rerun::components::Color>(
-                        "colors",
-                        colors.iter().copied(),
-                    )
-                })
-            })
-            .collect();
+        let mut variants: Vec<DynamicArchetype> = Vec::new();
+        let mut static_variants: Vec<DynamicArchetype> = Vec::new();
+        for (coloring, colors) in self.colorings.iter().zip(&colors) {
+            let Some(archetype) = coloring.variant else {
+                continue;
+            };
+            let is_static = self.static_fields.contains(&coloring.field);
+            if is_static && !first {
+                continue;
+            }
+            let variant = DynamicArchetype::new(archetype)
+                .with_component::<rerun::components::Color>("colors", colors.iter().copied());
+            if is_static {
+                static_variants.push(variant);
+            } else {
+                variants.push(variant);
+            }
+        }
         let mut parts: Vec<&dyn AsComponents> = vec![&points, &sim];
         parts.extend(variants.iter().map(|v| v as &dyn AsComponents));
         self.rec
             .log(POINTS_PATH, &parts)
             .map_err(self.log_err(POINTS_PATH))?;
+        if first && !self.static_fields.is_empty() {
+            let mut parts: Vec<&dyn AsComponents> = vec![&constant];
+            parts.extend(static_variants.iter().map(|v| v as &dyn AsComponents));
+            self.rec
+                .log_static(POINTS_PATH, &parts)
+                .map_err(self.log_err(POINTS_PATH))?;
+        }
 
         if self.max_point_index.is_some() {
             let mut mesh = Mesh3D::update_fields().with_vertex_positions(frame.positions);

@@ -39,6 +39,7 @@ fn setup() -> Setup {
             "fragment".to_owned(),
         ],
         categorical_fields: vec!["fragment".to_owned()],
+        static_fields: Vec::new(),
         body_mass: 2.0,
         energy_series: vec!["kinetic".to_owned(), "internal".to_owned()],
     }
@@ -185,6 +186,35 @@ fn records_three_frames_with_finish() {
 #[test]
 fn records_three_frames_when_sender_dropped() {
     record("dropped", false);
+}
+
+/// A field named static is logged once, from the first frame, and read back in every
+/// frame; the others keep their own values per frame. (The frames here send different `R`
+/// each time: the recorder keeps the first, as a field constant by construction has it.)
+#[test]
+fn a_static_field_is_logged_once_and_read_back_in_every_frame() {
+    let path = temp_rrd("static");
+    let (tx, rx) = crossbeam::channel::bounded(4);
+    let setup = Setup {
+        static_fields: vec!["R".to_owned()],
+        ..setup()
+    };
+    let handle = spawn(Sink::File(path.clone()), setup, rx).unwrap();
+    let frames: Vec<Frame> = (0..3).map(frame).collect();
+    for f in &frames {
+        tx.send(Message::Frame(Box::new(f.clone()))).unwrap();
+    }
+    drop(tx);
+    handle.join().unwrap().unwrap();
+    let read = read_rrd(&path).unwrap();
+    assert_eq!(read.frames.len(), 3);
+    let first_r = &frames[0].fields[0].1;
+    for (got, sent) in read.frames.iter().zip(&frames) {
+        assert_eq!(&got.fields["R"], first_r, "step {}", got.step);
+        assert_eq!(got.fields["plastic_strain"], sent.fields[1].1);
+    }
+    assert_ne!(frames[1].fields[0].1, *first_r, "the frames' R differ");
+    std::fs::remove_file(&path).unwrap();
 }
 
 #[test]
