@@ -456,8 +456,8 @@ fn the_accuracy_study_writes_its_table_and_chart() {
     assert!(err.contains("does not exist"), "{err}");
 }
 
-/// `kcview study cylinder` runs the seven discretizations of charts (a) and (b) and writes
-/// their curves and the chart (here on runs cut to 0.2 ms by `--set`).
+/// `kcview study cylinder` runs the eleven discretizations of charts (a), (b) and (c) (the
+/// crack band) and writes their curves and the chart (here on runs cut to 0.2 ms by `--set`).
 #[test]
 fn the_cylinder_study_writes_its_curves_and_chart() {
     let dir = tempfile::tempdir().unwrap();
@@ -474,14 +474,18 @@ fn the_cylinder_study_writes_its_curves_and_chart() {
     assert!(out.contains("times the test's 25.4 mm/s"), "{out}");
     let text = std::fs::read_to_string(&csv).unwrap();
     let header = text.lines().next().unwrap();
-    assert!(header.starts_with("chart,radial_divisions,axial_divisions,b1,strain,stress_mpa"));
-    for (chart, n, b1) in [
-        ("a", 3, "0.4"),
-        ("a", 8, "0.85"),
-        ("b", 3, "0.62"),
-        ("b", 8, "0.62"),
+    assert!(header
+        .starts_with("chart,radial_divisions,axial_divisions,b1,crack_band,strain,stress_mpa"));
+    assert!(out.contains("chart (c): peaks at strain"), "{out}");
+    for (chart, n, b1, band) in [
+        ("a", 3, "0.4", false),
+        ("a", 8, "0.85", false),
+        ("b", 3, "0.62", false),
+        ("b", 8, "0.62", false),
+        ("c", 3, "1.6", true),
+        ("c", 8, "1.6", true),
     ] {
-        let prefix = format!("{chart},{n},{},{b1},", 4 * n);
+        let prefix = format!("{chart},{n},{},{b1},{band},", 4 * n);
         assert!(text.lines().any(|l| l.starts_with(&prefix)), "{prefix}");
     }
     let png = std::fs::read(csv.with_extension("png")).unwrap();
@@ -818,4 +822,22 @@ fn a_colour_field_the_run_does_not_record_is_refused() {
         "output.color=\"R\"",
     ]);
     assert_eq!(code, 0, "{out}\n{err}");
+}
+
+/// The README's example of a mesh read from a deck checks valid and warns once about the
+/// deck's keywords kcview does not read.
+#[test]
+fn a_scenario_on_a_keyword_deck_checks_valid_and_warns() {
+    let file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/brick-from-deck.toml"
+    );
+    let (code, out, err) = kcview(&["check", file]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("valid (8 points, 1 elements"), "{out}");
+    assert_eq!(err.matches("warning:").count(), 1, "{err}");
+    assert!(
+        err.contains("keywords not read (skipped): *MAT_ELASTIC, *SECTION_SOLID, *TITLE"),
+        "{err}"
+    );
 }
