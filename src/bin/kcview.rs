@@ -376,9 +376,17 @@ fn run_command(command: Command) -> Result<ExitCode, CliError> {
                 overrides.push(format!("method=\"{}\"", m.name()));
             }
             let loaded = scenario::load(&name, &overrides)?;
+            warn(&loaded);
             let summary = record_run(&loaded, output, threads, live, quiet)?;
             Ok(exit_code(&summary.outcome))
         }
+    }
+}
+
+/// Prints what loading the scenario noticed and went past, on stderr.
+fn warn(loaded: &scenario::Loaded) {
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
     }
 }
 
@@ -408,6 +416,7 @@ fn list() {
 /// `kcview check`: loads and builds the scenario, and says what it holds.
 fn check(name: &str, overrides: &[String]) -> Result<ExitCode, CliError> {
     let loaded = scenario::load(name, overrides)?;
+    warn(&loaded);
     let (model, state) = loaded.build().map_err(RunError::from)?;
     println!(
         "{}: valid ({} points, {} elements, {} materials, first time step {:.3e} s, end time {:.3e} s)",

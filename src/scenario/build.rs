@@ -64,7 +64,7 @@ pub(super) fn block_lines(
 fn blast_load(
     mesh: &Mesh,
     charge: &Charge,
-    faces: Option<&Selection>,
+    faces: Option<&[bool]>,
     symmetry: &[Selection],
     size: f64,
 ) -> Result<Pressure, (&'static str, String)> {
@@ -75,7 +75,7 @@ fn blast_load(
         })
     };
     let picked: Vec<crate::mesh::Face> = match faces {
-        Some(sel) => mesh.select_faces(sel.predicate(size)),
+        Some(mask) => faces_of(mesh, mask),
         None => mesh.boundary_faces(),
     }
     .into_iter()
@@ -108,6 +108,14 @@ fn blast_load(
         faces: picked,
         history: PressureHistory::Blast(pulses),
     })
+}
+
+/// The boundary faces whose four nodes `mask` picks.
+fn faces_of(mesh: &Mesh, mask: &[bool]) -> Vec<crate::mesh::Face> {
+    mesh.boundary_faces()
+        .into_iter()
+        .filter(|f| f.iter().all(|&i| mask[i]))
+        .collect()
 }
 
 impl Selection {
@@ -146,9 +154,67 @@ impl Loaded {
             .unwrap_or(self.scenario.end_time / 100.0)
     }
 
+    /// The nodes `sel` picks, as a mask over `mesh`'s nodes: its predicate on the reference
+    /// coordinates (the body's size `size` sets its default tolerance), or its node set of the
+    /// mesh file. `field` names it in messages.
+    fn picks(
+        &self,
+        sel: &Selection,
+        mesh: &Mesh,
+        size: f64,
+        field: &str,
+    ) -> Result<Vec<bool>, BuildError> {
+        let Some(name) = &sel.set else {
+            let pick = sel.predicate(size);
+            return Ok(mesh.nodes.iter().map(&pick).collect());
+        };
+        let file = self.source.as_str();
+        let Some(deck) = &self.mesh_file else {
+            return Err(BuildError::Scenario(invalid(
+                file,
+                &format!("{field}.set"),
+                "names a node set of a mesh file, and this scenario's mesh is not read from one (mesh.type = \"file\")",
+            )));
+        };
+        let nodes = match name {
+            SetName::Id(id) => deck.node_set(Some(*id), None),
+            SetName::Title(t) => deck.node_set(None, Some(t)),
+        }
+        .ok_or_else(|| {
+            BuildError::Scenario(invalid(
+                file,
+                &format!("{field}.set"),
+                &format!(
+                    "no node set {name} in the mesh file (its sets: {})",
+                    deck.node_sets
+                        .iter()
+                        .map(|(id, t, _)| if t.is_empty() {
+                            id.to_string()
+                        } else {
+                            format!("{id} '{t}'")
+                        })
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ))
+        })?;
+        let mut mask = vec![false; mesh.nodes.len()];
+        for &i in nodes {
+            if let Some(slot) = mask.get_mut(i) {
+                *slot = true;
+            }
+        }
+        Ok(mask)
+    }
+
     /// The mesh of the scenario.
     pub fn mesh(&self) -> Mesh {
         match &self.scenario.mesh {
+            MeshSection::File { .. } => self
+                .mesh_file
+                .as_ref()
+                .map(|f| f.mesh.clone())
+                .unwrap_or_default(),
             MeshSection::Block {
                 origin,
                 size,
@@ -322,7 +388,8 @@ impl Loaded {
         let mut conditions = Conditions::default();
         let mut velocity = vec![Vec3::zeros(); mesh.nodes.len()];
         let nodes_of = |field: String, sel: &Selection| -> Result<Vec<usize>, BuildError> {
-            let nodes = mesh.select_nodes(sel.predicate(size));
+            let mask = self.picks(sel, mesh, size, &field)?;
+            let nodes: Vec<usize> = (0..mask.len()).filter(|&i| mask[i]).collect();
             if nodes.is_empty() {
                 return Err(BuildError::Scenario(invalid(
                     file,
@@ -420,7 +487,7 @@ impl Loaded {
                     pressure,
                     curve: c,
                 } => {
-                    let picked = mesh.select_faces(faces.predicate(size));
+                    let picked = faces_of(mesh, &self.picks(faces, mesh, size, &f("faces"))?);
                     if picked.is_empty() {
                         return Err(BuildError::Scenario(invalid(
                             file,
@@ -449,7 +516,11 @@ impl Loaded {
                         burst: *burst,
                         detonation: *detonation,
                     };
-                    let pressure = blast_load(mesh, &charge, faces.as_ref(), &symmetry, size)
+                    let mask = match faces {
+                        Some(sel) => Some(self.picks(sel, mesh, size, &f("faces"))?),
+                        None => None,
+                    };
+                    let pressure = blast_load(mesh, &charge, mask.as_deref(), &symmetry, size)
                         .map_err(|(field, e)| BuildError::Scenario(invalid(file, &f(field), &e)))?;
                     conditions.pressures.push(pressure);
                 }
@@ -472,7 +543,8 @@ impl MeshSection {
         match self {
             MeshSection::Block { material, .. }
             | MeshSection::Cylinder { material, .. }
-            | MeshSection::WideFlange { material, .. } => material,
+            | MeshSection::WideFlange { material, .. }
+            | MeshSection::File { material, .. } => material,
         }
     }
 }

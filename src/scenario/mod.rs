@@ -111,19 +111,35 @@ pub struct Loaded {
     pub text: String,
     /// Where it came from, for messages.
     pub source: String,
+    /// The mesh file's contents, for `mesh.type = "file"`.
+    pub mesh_file: Option<std::sync::Arc<crate::keyword::FileMesh>>,
+    /// What the reading noticed and went past (keywords of a mesh file it does not read).
+    pub warnings: Vec<String>,
 }
 
 /// Finds a built-in scenario by name or reads a file, applies `overrides` ("key.path=value")
 /// and validates the result.
 pub fn load(name_or_file: &str, overrides: &[String]) -> Result<Loaded, ScenarioError> {
     let (text, source, name) = find_document(name_or_file, BUILT_IN, "built-in scenario")?;
-    parse(&text, &source, &name, overrides)
+    let path = Path::new(name_or_file);
+    let folder = if path.is_file() {
+        path.parent().unwrap_or(Path::new(""))
+    } else {
+        Path::new("")
+    };
+    parse_in(&text, &source, &name, overrides, folder)
 }
 
 /// Reads and validates a scenario file.
 pub fn load_file(path: &Path, overrides: &[String]) -> Result<Loaded, ScenarioError> {
     let (text, source, name) = read_file(path)?;
-    parse(&text, &source, &name, overrides)
+    parse_in(
+        &text,
+        &source,
+        &name,
+        overrides,
+        path.parent().unwrap_or(Path::new("")),
+    )
 }
 /// Parses, overrides and validates scenario text; `source` names it in messages.
 pub fn parse(
@@ -132,17 +148,48 @@ pub fn parse(
     default_name: &str,
     overrides: &[String],
 ) -> Result<Loaded, ScenarioError> {
+    parse_in(text, source, default_name, overrides, Path::new(""))
+}
+
+/// [`parse`] for a scenario whose mesh file paths are relative to `folder`.
+pub fn parse_in(
+    text: &str,
+    source: &str,
+    default_name: &str,
+    overrides: &[String],
+    folder: &Path,
+) -> Result<Loaded, ScenarioError> {
     let (scenario, text, source) = read_document::<Scenario>(text, source, overrides)?;
     validate(&scenario, &source)?;
     let name = scenario
         .name
         .clone()
         .unwrap_or_else(|| default_name.to_string());
+    let (mesh_file, warnings) = match &scenario.mesh {
+        MeshSection::File { path, scale, .. } => {
+            let file = folder.join(path);
+            let read = crate::keyword::read(&file, *scale)
+                .map_err(|e| invalid(&source, "mesh.path", &e.to_string()))?;
+            let warnings = if read.skipped.is_empty() {
+                Vec::new()
+            } else {
+                vec![format!(
+                    "{}: keywords not read (skipped): {}",
+                    file.display(),
+                    read.skipped.iter().cloned().collect::<Vec<_>>().join(", ")
+                )]
+            };
+            (Some(std::sync::Arc::new(read)), warnings)
+        }
+        _ => (None, Vec::new()),
+    };
     Ok(Loaded {
         scenario,
         name,
         text,
         source,
+        mesh_file,
+        warnings,
     })
 }
 

@@ -295,6 +295,43 @@ pub enum MeshSection {
         /// Name of the body's material.
         material: String,
     },
+    /// A mesh read from a file ([`crate::keyword`]: LS-DYNA keyword decks).
+    File {
+        /// The file, relative to the scenario file's folder (to the current folder for a
+        /// built-in scenario).
+        path: String,
+        /// Its format (default: from the extension, `.k`, `.key` or `.dyn` for `keyword`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        format: Option<MeshFormat>,
+        /// Every coordinate times this (default 1; 1e-3 for a deck in millimetres).
+        #[serde(default = "unit_scale")]
+        scale: f64,
+        /// Name of the body's material (every part's).
+        material: String,
+    },
+}
+
+/// The formats of mesh files.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MeshFormat {
+    /// An LS-DYNA keyword deck.
+    Keyword,
+}
+
+impl MeshFormat {
+    /// The format a file's extension names.
+    pub fn of_path(path: &str) -> Option<MeshFormat> {
+        let ext = std::path::Path::new(path)
+            .extension()?
+            .to_string_lossy()
+            .to_ascii_lowercase();
+        matches!(ext.as_str(), "k" | "key" | "dyn").then_some(MeshFormat::Keyword)
+    }
+}
+
+fn unit_scale() -> f64 {
+    1.0
 }
 
 /// The elements across each part of a wide-flange section.
@@ -332,7 +369,8 @@ impl Cutout {
 
 /// A set of nodes (or of boundary faces whose nodes all belong to it), by one geometric
 /// predicate on the reference coordinates: `{ all = true }`, `{ plane = "z", at = 0.0 }`
-/// (within `tolerance`, default 1e-6 of the body's size) or `{ min = [..], max = [..] }`.
+/// (within `tolerance`, default 1e-6 of the body's size) or `{ min = [..], max = [..] }`; or,
+/// for nodes of a mesh file, one of its node sets, `{ set = 3 }` or `{ set = "TOP" }`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Selection {
@@ -354,6 +392,28 @@ pub struct Selection {
     /// Distance within which a node is on the plane or in the box (m).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tolerance: Option<f64>,
+    /// A node set of a mesh file (`*SET_NODE_LIST`), by id or by title.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub set: Option<SetName>,
+}
+
+/// A set of a mesh file: its id or its title.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum SetName {
+    /// The set's id.
+    Id(i64),
+    /// The set's title.
+    Title(String),
+}
+
+impl std::fmt::Display for SetName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SetName::Id(id) => write!(f, "{id}"),
+            SetName::Title(t) => write!(f, "'{t}'"),
+        }
+    }
 }
 
 /// Velocity components, each optional (m/s).

@@ -235,6 +235,25 @@ fn mesh<'a>(mesh: &'a MeshSection, file: &str) -> Result<&'a str, ScenarioError>
             [*half, *half_depth, *half_length],
         )
         .map(|()| material.as_str()),
+        MeshSection::File {
+            path,
+            format,
+            scale,
+            material,
+        } => {
+            if path.trim().is_empty() {
+                return Err(invalid(file, "mesh.path", "names no file"));
+            }
+            positive(file, "mesh.scale", *scale)?;
+            if format.is_none() && MeshFormat::of_path(path).is_none() {
+                return Err(invalid(
+                    file,
+                    "mesh.format",
+                    &format!("cannot be told from the extension of '{path}': give format = \"keyword\" (LS-DYNA, .k, .key, .dyn)"),
+                ));
+            }
+            Ok(material.as_str())
+        }
     }
 }
 
@@ -737,12 +756,13 @@ fn check_selection(file: &str, field: &str, s: &Selection) -> Result<(), Scenari
         s.all.is_some(),
         s.plane.is_some(),
         s.min.is_some() || s.max.is_some(),
+        s.set.is_some(),
     ];
     if forms.iter().filter(|f| **f).count() != 1 {
         return Err(invalid(
             file,
             field,
-            "give exactly one of `all = true`, `plane = \"x|y|z\"` (with `at`), or `min`/`max`",
+            "give exactly one of `all = true`, `plane = \"x|y|z\"` (with `at`), `min`/`max`, or `set` (a node set of a mesh file)",
         ));
     }
     if s.at.is_some() && s.plane.is_none() {

@@ -1,0 +1,299 @@
+//! Meshes read from files (`kcview::keyword`, `mesh.type = "file"`): an LS-DYNA keyword deck
+//! written by hand as LS-PrePost writes one (`tests/data/one-brick.k`), its free and long
+//! forms, every refusal with its file and line, truncated and corrupted copies, and the
+//! built-in Taylor bar written as a deck from its own nodes, which runs bit for bit as the
+//! built-in one.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use kcview::keyword::{self, FileMesh};
+use kcview::scenario;
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+fn brick_text() -> String {
+    std::fs::read_to_string(data("one-brick.k")).unwrap()
+}
+
+/// The volume of a hexahedron by its 2 × 2 × 2 Gauss points.
+fn hex_volume(x: &[kcview::Vec3; 8]) -> f64 {
+    kcview::fe::characteristic_length(x).0
+}
+
+fn read(text: &str) -> Result<FileMesh, keyword::MeshFileError> {
+    keyword::parse(text, Path::new("deck.k"), 1e-3)
+}
+
+/// The hand-written deck (fixed width, millimetres, scale 1e-3): 8 nodes, one element of
+/// 2 × 3 × 4 mm, 24e−9 m³ to 1e-12, in part 1 'brick', the node set 7 'base' of the four
+/// nodes at z = 0, and the keywords kcview does not read named once each.
+#[test]
+fn a_fixed_width_deck_gives_its_brick() {
+    let deck = keyword::read(&data("one-brick.k"), 1e-3).unwrap();
+    assert_eq!(deck.mesh.nodes.len(), 8);
+    assert_eq!(deck.mesh.hexes, vec![[0, 1, 2, 3, 4, 5, 6, 7]]);
+    let x = deck.mesh.hexes[0].map(|i| deck.mesh.nodes[i]);
+    assert!(
+        (hex_volume(&x) / 24e-9 - 1.0).abs() < 1e-12,
+        "{}",
+        hex_volume(&x)
+    );
+    assert_eq!(deck.element_parts, vec![1]);
+    assert_eq!(deck.parts[&1], "brick");
+    assert_eq!(deck.node_set(Some(7), None), Some(&[0, 1, 2, 3][..]));
+    assert_eq!(deck.node_set(None, Some("base")), Some(&[0, 1, 2, 3][..]));
+    let skipped: Vec<&str> = deck.skipped.iter().map(String::as_str).collect();
+    assert_eq!(skipped, ["*MAT_ELASTIC", "*SECTION_SOLID", "*TITLE"]);
+}
+
+/// The same brick in free format (commas) and in long format (`LONG=Y`, 20-character fields)
+/// reads the same.
+#[test]
+fn free_and_long_formats_read_the_same() {
+    let fixed = read(&brick_text()).unwrap();
+    let free = "*KEYWORD\n*NODE\n1,0,0,0\n2,2,0,0\n3,2,3,0\n4,0,3,0\n5,0,0,4\n6,2,0,4\n7,2,3,4\n8,0,3,4\n*ELEMENT_SOLID\n1,1,1,2,3,4,5,6,7,8\n*END\n";
+    let free = read(free).unwrap();
+    assert_eq!(free.mesh.nodes, fixed.mesh.nodes);
+    assert_eq!(free.mesh.hexes, fixed.mesh.hexes);
+    let mut long = String::from("*KEYWORD LONG=Y\n*NODE\n");
+    for (k, x) in fixed.mesh.nodes.iter().enumerate() {
+        long += &format!(
+            "{:>20}{:>20}{:>20}{:>20}\n",
+            k + 1,
+            x.x * 1e3,
+            x.y * 1e3,
+            x.z * 1e3
+        );
+    }
+    long += "*ELEMENT_SOLID\n";
+    long += &format!("{:>20}{:>20}\n", 1, 1);
+    for n in 1..=8 {
+        long += &format!("{n:>20}");
+    }
+    long += "\n*END\n";
+    let long = read(&long).unwrap();
+    assert_eq!(long.mesh.nodes, fixed.mesh.nodes);
+    assert_eq!(long.mesh.hexes, fixed.mesh.hexes);
+}
+
+/// Refusals name the file, the line and the id: a mirrored element (N1–N4 swapped with
+/// N5–N8), a degenerate one (a repeated node), a node referenced but not defined, a node and
+/// an element defined twice, a part without elements, a number that is not one, an element
+/// without its card of nodes.
+#[test]
+fn bad_decks_are_refused_with_file_line_and_reason() {
+    let brick = brick_text();
+    let nodes_line = "       1       2       3       4       5       6       7       8";
+    let cases: Vec<(String, &str)> = vec![
+        (
+            brick.replace(
+                nodes_line,
+                "       5       6       7       8       1       2       3       4",
+            ),
+            "deck.k:26: element 1 is inverted or flat",
+        ),
+        (
+            brick.replace(
+                nodes_line,
+                "       1       2       3       4       5       6       7       7",
+            ),
+            "deck.k:26: element 1 repeats a node",
+        ),
+        (
+            brick.replace(
+                nodes_line,
+                "       1       2       3       4       5       6       7       9",
+            ),
+            "deck.k:26: element 1 uses node 9, which no *NODE card defines",
+        ),
+        (
+            brick.replace("       8        0.000000", "       7        0.000000"),
+            "deck.k:23: node 7 is defined twice (first at deck.k:22)",
+        ),
+        (
+            brick.replace(
+                "*SET_NODE_LIST_TITLE",
+                "*ELEMENT_SOLID\n       1       1\n       1       2       3       4       5       6       7       8\n*SET_NODE_LIST_TITLE",
+            ),
+            "deck.k:30: element 1 is defined twice (first at deck.k:26)",
+        ),
+        (
+            brick.replace(
+                "*SECTION_SOLID",
+                "*PART\nspare\n         2         1         1\n*SECTION_SOLID",
+            ),
+            "deck.k:12: part 2 ('spare') has no element",
+        ),
+        (
+            brick.replace("        2.000000        3.000000        4.000000", "        2.000000        3.0x0000        4.000000"),
+            "deck.k:22: Y (field 3) is not a number: '3.0x0000'",
+        ),
+        (
+            brick.replace(nodes_line, ""),
+            "deck.k:26: element 1 has no card of nodes N1…N8",
+        ),
+    ];
+    for (text, expected) in cases {
+        let e = read(&text).expect_err(expected).to_string();
+        assert!(e.starts_with(expected), "{e}\n  expected: {expected}");
+    }
+}
+
+/// Truncated and corrupted copies of the deck never panic: each reads or is refused.
+#[test]
+fn truncated_and_corrupted_decks_never_panic() {
+    let bytes = brick_text().into_bytes();
+    let mut seed = common::Noise::new(7);
+    for cut in 0..bytes.len() {
+        let text = String::from_utf8_lossy(&bytes[..cut]).into_owned();
+        let _ = read(&text);
+    }
+    for _ in 0..2000 {
+        let mut copy = bytes.clone();
+        for _ in 0..3 {
+            let at = ((seed.next() + 1.0) * 0.5 * copy.len() as f64) as usize % copy.len();
+            let junk = b"*$,-+.0123456789eE \nX";
+            copy[at] = junk[((seed.next() + 1.0) * 0.5 * junk.len() as f64) as usize % junk.len()];
+        }
+        let _ = read(&String::from_utf8_lossy(&copy));
+    }
+}
+
+/// `*INCLUDE` reads another file beside the including one.
+#[test]
+fn include_reads_the_file_beside_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let brick = brick_text();
+    let start = brick.find("*NODE").unwrap();
+    let end = brick.find("*ELEMENT_SOLID").unwrap();
+    std::fs::write(dir.path().join("nodes.k"), &brick[start..end]).unwrap();
+    let main = format!("{}*INCLUDE\nnodes.k\n{}", &brick[..start], &brick[end..]);
+    std::fs::write(dir.path().join("main.k"), main).unwrap();
+    let deck = keyword::read(&dir.path().join("main.k"), 1e-3).unwrap();
+    assert_eq!(deck.mesh.nodes, read(&brick).unwrap().mesh.nodes);
+}
+
+/// The built-in Taylor bar's own mesh written as a free-format deck (coordinates in Rust's
+/// shortest round-trip form) gives the same mesh, and a scenario on it runs bit for bit as
+/// the built-in one (40 steps); a condition on the deck's node set picks its nodes.
+#[test]
+fn the_taylor_bar_from_a_deck_runs_as_the_built_in_one() {
+    let sets = ["end_time=2e-6".to_string()];
+    let built_in = scenario::load("taylor-bar", &sets).unwrap();
+    let mesh = built_in.mesh();
+    let mut deck = String::from("*KEYWORD\n*PART\nrod\n1,1,1\n*NODE\n");
+    for (k, x) in mesh.nodes.iter().enumerate() {
+        deck += &format!("{},{},{},{}\n", k + 1, x.x, x.y, x.z);
+    }
+    deck += "*ELEMENT_SOLID\n";
+    for (e, hex) in mesh.hexes.iter().enumerate() {
+        let nodes: Vec<String> = hex.iter().map(|i| (i + 1).to_string()).collect();
+        deck += &format!("{},1\n{}\n", e + 1, nodes.join(","));
+    }
+    deck += "*END\n";
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("rod.key"), deck).unwrap();
+    let original = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/taylor-bar.toml"),
+    )
+    .unwrap();
+    let start = original.find("[mesh]").unwrap();
+    let end = start + original[start..].find("\n\n").unwrap();
+    let text = format!(
+        "{}[mesh]\ntype = \"file\"\npath = \"rod.key\"\nmaterial = \"copper\"{}",
+        &original[..start],
+        &original[end..]
+    );
+    let file = dir.path().join("rod.toml");
+    std::fs::write(&file, &text).unwrap();
+    let from_deck = scenario::load_file(&file, &sets).unwrap();
+    let read = from_deck.mesh();
+    assert_eq!(read.nodes, mesh.nodes);
+    assert_eq!(read.hexes, mesh.hexes);
+    let run = |loaded: &scenario::Loaded| {
+        let (model, mut state) = loaded.build().unwrap();
+        let (outcome, _) = common::run_to_end(loaded, &model, &mut state, |_| {});
+        assert_eq!(outcome, kcview::run::Outcome::Completed);
+        (
+            state.clock.step,
+            state.motion.x.clone(),
+            state.points.stress.clone(),
+        )
+    };
+    let (a, b) = (run(&built_in), run(&from_deck));
+    assert!(a.0 > 10, "{} steps", a.0);
+    assert_eq!(a, b);
+}
+
+/// A scenario on the hand-written deck: `mesh.type = "file"` with the path relative to the
+/// scenario, `scale` from millimetres; a condition on the deck's node set `'base'` (by title
+/// and by id) picks its four nodes; an unknown set is refused naming the field and listing
+/// the deck's sets; a set with a generated mesh is refused; a missing deck names
+/// `mesh.path` and the file.
+#[test]
+fn a_scenario_takes_the_deck_and_its_node_sets() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(data("one-brick.k"), dir.path().join("one-brick.k")).unwrap();
+    let scenario = |nodes: &str, path: &str| {
+        format!(
+            r#"
+end_time = 1e-6
+[mesh]
+type = "file"
+path = "{path}"
+scale = 1e-3
+material = "steel"
+[[material]]
+name = "steel"
+model = "elastic"
+density = 7850.0
+youngs_modulus = 200e9
+poisson_ratio = 0.3
+[[condition]]
+type = "fixed"
+nodes = {nodes}
+"#
+        )
+    };
+    let load = |nodes: &str, path: &str| {
+        let file = dir.path().join("brick.toml");
+        std::fs::write(&file, scenario(nodes, path)).unwrap();
+        scenario::load_file(&file, &[])
+    };
+    for nodes in [r#"{ set = "base" }"#, "{ set = 7 }"] {
+        let loaded = load(nodes, "one-brick.k").unwrap();
+        assert_eq!(loaded.warnings.len(), 1, "{:?}", loaded.warnings);
+        assert!(loaded.warnings[0].contains("*MAT_ELASTIC"));
+        let (model, _) = loaded.build().unwrap();
+        assert_eq!(model.conditions.kinematic[0].nodes, [0, 1, 2, 3]);
+    }
+    let e = load(r#"{ set = "top" }"#, "one-brick.k")
+        .unwrap()
+        .build()
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains(
+            "condition[0].nodes.set: no node set 'top' in the mesh file (its sets: 7 'base')"
+        ),
+        "{e}"
+    );
+    let e = load(r#"{ set = "base" }"#, "missing.k")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("mesh.path") && e.contains("missing.k"), "{e}");
+    let generated = scenario::load("elastic-bar", &["condition.0.nodes={ set = 1 }".into()]);
+    let e = match generated {
+        Ok(loaded) => loaded.build().err().unwrap().to_string(),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("names a node set of a mesh file"), "{e}");
+}
