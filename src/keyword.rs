@@ -15,7 +15,8 @@
 //! whose volume is not positive at every corner (mirrored or inverted, with its nodes in the
 //! wrong order), one with a repeated node (a degenerate hexahedron: a wedge or a tetrahedron),
 //! a node referenced but not defined, a duplicate id and a part without elements are refused
-//! with the file, the line and the id.
+//! with the file, the line and the id. Nodes no element uses are dropped (counted in
+//! [`FileMesh::unused_nodes`]), and from the node sets too.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -30,6 +31,8 @@ pub struct FileMesh {
     pub mesh: Mesh,
     /// The node id of each node.
     pub node_ids: Vec<i64>,
+    /// How many nodes of the deck no element uses (dropped: they would carry no mass).
+    pub unused_nodes: usize,
     /// The element id of each element.
     pub element_ids: Vec<i64>,
     /// The part id of each element.
@@ -377,6 +380,27 @@ impl Reader {
         if self.elements.is_empty() {
             return Err(error(path, 0, "no *ELEMENT_SOLID card"));
         }
+        // The nodes no element uses (free nodes, or those of elements kcview does not read)
+        // are dropped: they would carry no mass.
+        let mut used_node = vec![false; self.nodes.len()];
+        for (_, _, ids, _) in &self.elements {
+            for id in ids {
+                if let Some((index, _)) = self.node_index.get(id) {
+                    used_node[*index] = true;
+                }
+            }
+        }
+        let mut new_index = vec![usize::MAX; self.nodes.len()];
+        let mut nodes = Vec::with_capacity(self.nodes.len());
+        let mut node_ids = Vec::with_capacity(self.nodes.len());
+        for (i, used) in used_node.iter().enumerate() {
+            if *used {
+                new_index[i] = nodes.len();
+                nodes.push(self.nodes[i]);
+                node_ids.push(self.node_ids[i]);
+            }
+        }
+        let unused_nodes = self.nodes.len() - nodes.len();
         let mut hexes = Vec::with_capacity(self.elements.len());
         let mut element_ids = Vec::with_capacity(self.elements.len());
         let mut element_parts = Vec::with_capacity(self.elements.len());
@@ -390,9 +414,9 @@ impl Reader {
                         format!("element {eid} uses node {id}, which no *NODE card defines"),
                     ));
                 };
-                *slot = *index;
+                *slot = new_index[*index];
             }
-            let corners = hex.map(|i| self.nodes[i]);
+            let corners = hex.map(|i| nodes[i]);
             if let Some(corner) = smallest_corner_volume(&corners).filter(|(_, v)| *v <= 0.0) {
                 return Err(error(
                     file,
@@ -424,7 +448,7 @@ impl Reader {
         }
         let mut node_sets = Vec::with_capacity(self.node_sets.len());
         for (sid, title, ids, (file, line)) in self.node_sets {
-            let mut nodes = Vec::with_capacity(ids.len());
+            let mut members = Vec::with_capacity(ids.len());
             for id in ids {
                 let Some((index, _)) = self.node_index.get(&id) else {
                     return Err(error(
@@ -433,18 +457,18 @@ impl Reader {
                         format!("node set {sid} lists node {id}, which no *NODE card defines"),
                     ));
                 };
-                nodes.push(*index);
+                if new_index[*index] != usize::MAX {
+                    members.push(new_index[*index]);
+                }
             }
-            nodes.sort_unstable();
-            nodes.dedup();
-            node_sets.push((sid, title, nodes));
+            members.sort_unstable();
+            members.dedup();
+            node_sets.push((sid, title, members));
         }
         Ok(FileMesh {
-            mesh: Mesh {
-                nodes: self.nodes,
-                hexes,
-            },
-            node_ids: self.node_ids,
+            mesh: Mesh { nodes, hexes },
+            node_ids,
+            unused_nodes,
             element_ids,
             element_parts,
             parts,

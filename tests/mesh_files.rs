@@ -26,6 +26,15 @@ fn hex_volume(x: &[kcview::Vec3; 8]) -> f64 {
     kcview::fe::characteristic_length(x).0
 }
 
+/// An elastic steel for the scenarios on decks.
+const STEEL: &str = "[[material]]\nname = \"steel\"\nmodel = \"elastic\"\ndensity = 7850.0\nyoungs_modulus = 200e9\npoisson_ratio = 0.3\n";
+
+/// The start of a 1 µs scenario on the deck `path` (in millimetres), up to its mesh's
+/// material.
+fn file_mesh(path: &str) -> String {
+    format!("end_time = 1e-6\n[mesh]\ntype = \"file\"\npath = \"{path}\"\nscale = 1e-3\n")
+}
+
 fn read(text: &str) -> Result<FileMesh, keyword::MeshFileError> {
     keyword::parse(text, Path::new("deck.k"), 1e-3)
 }
@@ -242,23 +251,8 @@ fn a_scenario_takes_the_deck_and_its_node_sets() {
     std::fs::copy(data("one-brick.k"), dir.path().join("one-brick.k")).unwrap();
     let scenario = |nodes: &str, path: &str| {
         format!(
-            r#"
-end_time = 1e-6
-[mesh]
-type = "file"
-path = "{path}"
-scale = 1e-3
-material = "steel"
-[[material]]
-name = "steel"
-model = "elastic"
-density = 7850.0
-youngs_modulus = 200e9
-poisson_ratio = 0.3
-[[condition]]
-type = "fixed"
-nodes = {nodes}
-"#
+            "{}material = \"steel\"\n{STEEL}[[condition]]\ntype = \"fixed\"\nnodes = {nodes}\n",
+            file_mesh(path)
         )
     };
     let load = |nodes: &str, path: &str| {
@@ -296,4 +290,97 @@ nodes = {nodes}
         Err(e) => e.to_string(),
     };
     assert!(e.contains("names a node set of a mesh file"), "{e}");
+}
+
+/// One material per part (`mesh.parts`): two bricks apart get their parts' materials per node;
+/// two bricks sharing a face in parts of different materials are refused naming a shared node
+/// and both parts; a part of the deck without a material, a part the deck lacks, and both
+/// `material` and `parts` are refused naming the field.
+#[test]
+fn each_part_takes_its_material() {
+    let dir = tempfile::tempdir().unwrap();
+    // Two unit bricks along x, in parts 1 and 2; `gap` moves the second one away.
+    let deck = |gap: f64| {
+        let mut d = String::from("*KEYWORD\n*NODE\n");
+        for (n, (x, y, z)) in [
+            (0.0, 0.0, 0.0),
+            (1.0, 0.0, 0.0),
+            (1.0, 1.0, 0.0),
+            (0.0, 1.0, 0.0),
+            (0.0, 0.0, 1.0),
+            (1.0, 0.0, 1.0),
+            (1.0, 1.0, 1.0),
+            (0.0, 1.0, 1.0),
+        ]
+        .iter()
+        .enumerate()
+        {
+            d += &format!("{},{x},{y},{z}\n", n + 1);
+            d += &format!("{},{},{y},{z}\n", n + 11, x + 1.0 + gap);
+        }
+        d += "*ELEMENT_SOLID\n1,1,1,2,3,4,5,6,7,8\n";
+        d += if gap == 0.0 {
+            // The second brick shares the first one's face at x = 1 (nodes 2, 3, 6, 7); its
+            // own nodes there (11, 14, 15, 18) are left unused.
+            "2,2,2,12,13,3,6,16,17,7\n"
+        } else {
+            "2,2,11,12,13,14,15,16,17,18\n"
+        };
+        d += "*END\n";
+        d
+    };
+    let scenario = |mesh: &str| {
+        format!(
+            "{}{mesh}\n{STEEL}[[material]]\nname = \"aluminium\"\nmodel = \"elastic\"\ndensity = 2700.0\nyoungs_modulus = 70e9\npoisson_ratio = 0.33\n",
+            file_mesh("two.k")
+        )
+    };
+    let load = |gap: f64, mesh: &str| {
+        std::fs::write(dir.path().join("two.k"), deck(gap)).unwrap();
+        let file = dir.path().join("two.toml");
+        std::fs::write(&file, scenario(mesh)).unwrap();
+        scenario::load_file(&file, &[]).and_then(|l| {
+            l.build().map(|_| l).map_err(|e| match e {
+                scenario::BuildError::Scenario(e) => e,
+                e => panic!("{e}"),
+            })
+        })
+    };
+    let parts = "parts = { 1 = \"steel\", 2 = \"aluminium\" }";
+    let loaded = load(1.0, parts).unwrap();
+    let (model, _) = loaded.build().unwrap();
+    let deck_nodes = &loaded.mesh_file.as_ref().unwrap().node_ids;
+    for (i, &id) in deck_nodes.iter().enumerate() {
+        let expected = if id > 10 { 1 } else { 0 };
+        assert_eq!(model.point_material[i], expected, "node {id}");
+    }
+    let e = load(0.0, parts).err().unwrap().to_string();
+    assert!(
+        e.contains("mesh.parts: node 2 is shared by part 1, of steel, and part 2, of aluminium"),
+        "{e}"
+    );
+    let e = load(1.0, "parts = { 1 = \"steel\" }")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("mesh.parts: part 2 of the mesh file has no material"),
+        "{e}"
+    );
+    let e = load(
+        1.0,
+        "parts = { 1 = \"steel\", 2 = \"steel\", 3 = \"steel\" }",
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(
+        e.contains("mesh.parts.3: the mesh file has no part 3 (its parts: 1, 2)"),
+        "{e}"
+    );
+    let e = load(1.0, &format!("material = \"steel\"\n{parts}"))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("mesh.material: give either `material`"), "{e}");
 }

@@ -207,6 +207,80 @@ impl Loaded {
         Ok(mask)
     }
 
+    /// Each node's material from its elements' parts (`parts`: part id → material name,
+    /// `index_of` a name's index): every part of the deck needs one, every part named must be
+    /// in the deck, and a node shared by parts of different materials is refused, naming it.
+    fn part_materials(
+        &self,
+        deck: &crate::keyword::FileMesh,
+        parts: &std::collections::BTreeMap<String, String>,
+        index_of: &dyn Fn(&str) -> u16,
+        nodes: usize,
+    ) -> Result<Vec<u16>, BuildError> {
+        let file = self.source.as_str();
+        let bad = |field: &str, reason: String| BuildError::Scenario(invalid(file, field, &reason));
+        let mut by_part = std::collections::BTreeMap::new();
+        for (key, name) in parts {
+            let id: i64 = key.parse().map_err(|_| {
+                bad(
+                    &format!("mesh.parts.{key}"),
+                    "is not a part id (an integer)".into(),
+                )
+            })?;
+            if !deck.parts.contains_key(&id) {
+                return Err(bad(
+                    &format!("mesh.parts.{key}"),
+                    format!(
+                        "the mesh file has no part {id} (its parts: {})",
+                        deck.parts
+                            .keys()
+                            .map(i64::to_string)
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ));
+            }
+            by_part.insert(id, index_of(name));
+        }
+        for (id, title) in &deck.parts {
+            if !by_part.contains_key(id) {
+                let named = if title.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ('{title}')")
+                };
+                return Err(bad(
+                    "mesh.parts",
+                    format!("part {id}{named} of the mesh file has no material"),
+                ));
+            }
+        }
+        let mut of_node: Vec<Option<(u16, i64)>> = vec![None; nodes];
+        for (e, hex) in deck.mesh.hexes.iter().enumerate() {
+            let part = deck.element_parts[e];
+            let material = by_part[&part];
+            for &i in hex {
+                match of_node[i] {
+                    Some((m, other)) if m != material => {
+                        return Err(bad(
+                            "mesh.parts",
+                            format!(
+                                "node {} is shared by part {other}, of {}, and part {part}, of {}; kcview keeps one material per node",
+                                deck.node_ids[i], parts[&other.to_string()], parts[&part.to_string()]
+                            ),
+                        ));
+                    }
+                    _ => of_node[i] = Some((material, part)),
+                }
+            }
+        }
+        // A node of no element carries no mass; any material will do.
+        Ok(of_node
+            .into_iter()
+            .map(|m| m.map_or(by_part.values().copied().next().unwrap_or(0), |(m, _)| m))
+            .collect())
+    }
+
     /// The mesh of the scenario.
     pub fn mesh(&self) -> Mesh {
         match &self.scenario.mesh {
@@ -305,13 +379,18 @@ impl Loaded {
             .enumerate()
             .map(|(k, m)| m.check(file, &format!("material[{k}].")))
             .collect::<Result<Vec<Material>, _>>()?;
-        let body = s.mesh.material();
-        let index = s
-            .material
-            .iter()
-            .position(|m| m.name() == body)
-            .expect("validated: the mesh material exists") as u16;
-        let point_material = vec![index; mesh.nodes.len()];
+        let index_of = |name: &str| {
+            s.material
+                .iter()
+                .position(|m| m.name() == name)
+                .expect("validated: the mesh's materials exist") as u16
+        };
+        let point_material = match (&s.mesh, &self.mesh_file) {
+            (MeshSection::File { parts, .. }, Some(deck)) if !parts.is_empty() => {
+                self.part_materials(deck, parts, &index_of, mesh.nodes.len())?
+            }
+            _ => vec![index_of(s.mesh.materials()[0].1); mesh.nodes.len()],
+        };
         let (conditions, velocity) = self.conditions(&mesh)?;
         let model = Model::new(
             mesh,
@@ -538,13 +617,24 @@ fn load_curve(c: &Option<Vec<[f64; 2]>>) -> LoadCurve {
 }
 
 impl MeshSection {
-    /// The name of the body's material.
-    pub fn material(&self) -> &str {
+    /// The names of the body's materials, each with the field that gives it: the one material
+    /// of a generated mesh, or of a mesh file's parts (`mesh.material`, or `mesh.parts.ID`).
+    pub fn materials(&self) -> Vec<(String, &str)> {
         match self {
             MeshSection::Block { material, .. }
             | MeshSection::Cylinder { material, .. }
-            | MeshSection::WideFlange { material, .. }
-            | MeshSection::File { material, .. } => material,
+            | MeshSection::WideFlange { material, .. } => {
+                vec![("mesh.material".to_string(), material.as_str())]
+            }
+            MeshSection::File {
+                material, parts, ..
+            } => match material {
+                Some(m) => vec![("mesh.material".to_string(), m.as_str())],
+                None => parts
+                    .iter()
+                    .map(|(id, m)| (format!("mesh.parts.{id}"), m.as_str()))
+                    .collect(),
+            },
         }
     }
 }

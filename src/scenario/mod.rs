@@ -170,15 +170,21 @@ pub fn parse_in(
             let file = folder.join(path);
             let read = crate::keyword::read(&file, *scale)
                 .map_err(|e| invalid(&source, "mesh.path", &e.to_string()))?;
-            let warnings = if read.skipped.is_empty() {
-                Vec::new()
-            } else {
-                vec![format!(
+            let mut warnings = Vec::new();
+            if !read.skipped.is_empty() {
+                warnings.push(format!(
                     "{}: keywords not read (skipped): {}",
                     file.display(),
                     read.skipped.iter().cloned().collect::<Vec<_>>().join(", ")
-                )]
-            };
+                ));
+            }
+            if read.unused_nodes > 0 {
+                warnings.push(format!(
+                    "{}: {} nodes no element uses are left out",
+                    file.display(),
+                    read.unused_nodes
+                ));
+            }
             (Some(std::sync::Arc::new(read)), warnings)
         }
         _ => (None, Vec::new()),

@@ -306,8 +306,13 @@ pub enum MeshSection {
         /// Every coordinate times this (default 1; 1e-3 for a deck in millimetres).
         #[serde(default = "unit_scale")]
         scale: f64,
-        /// Name of the body's material (every part's).
-        material: String,
+        /// Name of the body's material, every part's (or give `parts`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        material: Option<String>,
+        /// Part id → material name, for every part of the file (or give `material`). kcview
+        /// keeps one material per node: parts of different materials must not share a node.
+        #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+        parts: std::collections::BTreeMap<String, String>,
     },
 }
 

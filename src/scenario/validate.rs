@@ -17,11 +17,13 @@ pub fn validate(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     positive(file, "initial_temperature", s.initial_temperature)?;
     solver(&s.solver, file)?;
     materials(s, file)?;
-    let material = mesh(&s.mesh, file)?;
-    let body = body_material(s, file, material)?;
-    triggers(s, file, &body, material)?;
-    if let Some(f) = &s.fracture {
-        fracture(f, file, &body, material)?;
+    mesh(&s.mesh, file)?;
+    for (field, material) in s.mesh.materials() {
+        let body = body_material(s, file, &field, material)?;
+        triggers(s, file, &body, material)?;
+        if let Some(f) = &s.fracture {
+            fracture(f, file, &body, material)?;
+        }
     }
     coupling(&s.coupling, file)?;
     for (k, c) in s.condition.iter().enumerate() {
@@ -192,25 +194,22 @@ fn materials(s: &Scenario, file: &str) -> Result<(), ScenarioError> {
     Ok(())
 }
 
-/// The mesh generator's parameters; returns the name of the body's material.
-fn mesh<'a>(mesh: &'a MeshSection, file: &str) -> Result<&'a str, ScenarioError> {
+/// The mesh generator's parameters.
+fn mesh(mesh: &MeshSection, file: &str) -> Result<(), ScenarioError> {
     match mesh {
         MeshSection::Block {
             size,
             divisions,
             grading,
-            material,
             ..
-        } => block(file, size, divisions, grading, mesh).map(|()| material.as_str()),
+        } => block(file, size, divisions, grading, mesh),
         MeshSection::Cylinder {
             radius,
             length,
             radial_divisions,
             axial_divisions,
-            material,
             ..
-        } => cylinder(file, *radius, *length, *radial_divisions, *axial_divisions)
-            .map(|()| material.as_str()),
+        } => cylinder(file, *radius, *length, *radial_divisions, *axial_divisions),
         MeshSection::WideFlange {
             depth,
             flange_width,
@@ -221,7 +220,7 @@ fn mesh<'a>(mesh: &'a MeshSection, file: &str) -> Result<&'a str, ScenarioError>
             half,
             half_depth,
             half_length,
-            material,
+            ..
         } => wide_flange(
             file,
             [
@@ -233,14 +232,21 @@ fn mesh<'a>(mesh: &'a MeshSection, file: &str) -> Result<&'a str, ScenarioError>
             ],
             divisions,
             [*half, *half_depth, *half_length],
-        )
-        .map(|()| material.as_str()),
+        ),
         MeshSection::File {
             path,
             format,
             scale,
             material,
+            parts,
         } => {
+            if material.is_some() != parts.is_empty() {
+                return Err(invalid(
+                    file,
+                    "mesh.material",
+                    "give either `material` (every part's) or `parts` (part id → material), not both nor neither",
+                ));
+            }
             if path.trim().is_empty() {
                 return Err(invalid(file, "mesh.path", "names no file"));
             }
@@ -252,7 +258,7 @@ fn mesh<'a>(mesh: &'a MeshSection, file: &str) -> Result<&'a str, ScenarioError>
                     &format!("cannot be told from the extension of '{path}': give format = \"keyword\" (LS-DYNA, .k, .key, .dyn)"),
                 ));
             }
-            Ok(material.as_str())
+            Ok(())
         }
     }
 }
@@ -391,10 +397,11 @@ fn wide_flange(
     Ok(())
 }
 
-/// The body's material exists; returns it.
+/// A material of the body (given by `field`) exists; returns it.
 fn body_material(
     s: &Scenario,
     file: &str,
+    field: &str,
     material: &str,
 ) -> Result<crate::material::Material, ScenarioError> {
     let body = s
@@ -405,7 +412,7 @@ fn body_material(
     let Some((k, m)) = body else {
         return Err(invalid(
             file,
-            "mesh.material",
+            field,
             &format!(
                 "no material named '{material}' (defined: {})",
                 s.material
