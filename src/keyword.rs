@@ -3,7 +3,8 @@
 //!
 //! Read: `*KEYWORD` (with `LONG=Y` for long format throughout), `*NODE`, `*ELEMENT_SOLID`
 //! (the one-card form, EID PID N1…N8, and the two-card form, EID PID then N1…N8), `*PART`
-//! (title card, then PID), `*SET_NODE_LIST` and `*SET_NODE_LIST_TITLE`, `*INCLUDE` (relative
+//! (title card, then PID), `*SET_NODE_LIST` and `*SET_SEGMENT` (with their `_TITLE` forms;
+//! a segment must be a boundary face of the mesh), `*INCLUDE` (relative
 //! to the including file) and `*END`. Any other keyword is skipped and named in
 //! [`FileMesh::skipped`]. Cards are fixed width (`*NODE` an 8-character id and 16-character
 //! coordinates, `*ELEMENT_SOLID` 8-character fields, the others 10; every field 20 in long
@@ -41,6 +42,8 @@ pub struct FileMesh {
     pub parts: BTreeMap<i64, String>,
     /// Node sets: (id, title, node indices).
     pub node_sets: Vec<(i64, String, Vec<usize>)>,
+    /// Segment sets (faces): (id, title, the four node indices of each segment).
+    pub segment_sets: Vec<(i64, String, Vec<[usize; 4]>)>,
     /// Keywords read past without being used, each once, sorted.
     pub skipped: BTreeSet<String>,
 }
@@ -52,6 +55,14 @@ impl FileMesh {
             .iter()
             .find(|(i, t, _)| Some(*i) == id || (title.is_some_and(|w| w == t.as_str())))
             .map(|(_, _, nodes)| nodes.as_slice())
+    }
+
+    /// The segments of the segment set with this id, or with this title.
+    pub fn segment_set(&self, id: Option<i64>, title: Option<&str>) -> Option<&[[usize; 4]]> {
+        self.segment_sets
+            .iter()
+            .find(|(i, t, _)| Some(*i) == id || (title.is_some_and(|w| w == t.as_str())))
+            .map(|(_, _, segments)| segments.as_slice())
     }
 }
 
@@ -86,6 +97,8 @@ enum Block {
         title: String,
         /// The set's id once its first card is read.
         id: Option<i64>,
+        /// A segment set (four nodes a card) rather than a node list.
+        segments: bool,
     },
     Include,
     Skipped,
@@ -93,6 +106,9 @@ enum Block {
 
 /// Where a card was read: the file and the line.
 type At = (PathBuf, usize);
+
+/// A segment as read: its four node ids, and where.
+type Segment = ([i64; 4], At);
 
 /// A deck being read: what has been gathered so far, by id.
 #[derive(Default)]
@@ -106,6 +122,8 @@ struct Reader {
     parts: BTreeMap<i64, (String, At)>,
     /// Node sets (SID, title, node ids), with where they were read.
     node_sets: Vec<(i64, String, Vec<i64>, At)>,
+    /// Segment sets (SID, title, segments of four node ids with where each was read).
+    segment_sets: Vec<(i64, String, Vec<Segment>, At)>,
     skipped: BTreeSet<String>,
     long: bool,
     scale: f64,
@@ -184,10 +202,14 @@ impl Reader {
                     "NODE" => Block::Node,
                     "ELEMENT_SOLID" => Block::Solid { pending: None },
                     "PART" => Block::Part { title: None },
-                    "SET_NODE_LIST" | "SET_NODE_LIST_TITLE" => Block::NodeSet {
+                    "SET_NODE_LIST"
+                    | "SET_NODE_LIST_TITLE"
+                    | "SET_SEGMENT"
+                    | "SET_SEGMENT_TITLE" => Block::NodeSet {
                         expects_title: name.ends_with("_TITLE"),
                         title: String::new(),
                         id: None,
+                        segments: name.starts_with("SET_SEGMENT"),
                     },
                     "INCLUDE" => Block::Include,
                     _ => {
@@ -281,6 +303,7 @@ impl Reader {
                     expects_title,
                     title,
                     id,
+                    segments,
                 } => {
                     if *expects_title {
                         *title = card.trim().to_string();
@@ -289,7 +312,23 @@ impl Reader {
                         let f = fields(card, &[width; 5]);
                         let sid = integer(&f, 0, "SID", path, line)?;
                         *id = Some(sid);
-                        self.node_sets.push((sid, title.clone(), Vec::new(), at));
+                        if *segments {
+                            self.segment_sets.push((sid, title.clone(), Vec::new(), at));
+                        } else {
+                            self.node_sets.push((sid, title.clone(), Vec::new(), at));
+                        }
+                    } else if *segments {
+                        let f = fields(card, &[width; 8]);
+                        let mut n = [0i64; 4];
+                        for (a, slot) in n.iter_mut().enumerate() {
+                            *slot = integer(&f, a, &format!("N{}", a + 1), path, line)?;
+                        }
+                        let set = &mut self
+                            .segment_sets
+                            .last_mut()
+                            .expect("the set's first card")
+                            .2;
+                        set.push((n, at));
                     } else {
                         let f = fields(card, &[width; 8]);
                         let set = &mut self.node_sets.last_mut().expect("the set's first card").2;
@@ -465,14 +504,60 @@ impl Reader {
             members.dedup();
             node_sets.push((sid, title, members));
         }
+        let mesh = Mesh { nodes, hexes };
+        // A segment is a boundary face of the mesh, in either orientation.
+        let faces: BTreeMap<[usize; 4], crate::mesh::Face> = mesh
+            .boundary_faces()
+            .into_iter()
+            .map(|f| {
+                let mut key = f;
+                key.sort_unstable();
+                (key, f)
+            })
+            .collect();
+        let mut segment_sets = Vec::with_capacity(self.segment_sets.len());
+        for (sid, title, segments, _) in self.segment_sets {
+            let mut picked = Vec::with_capacity(segments.len());
+            for (ids, (file, line)) in segments {
+                let mut key = [0usize; 4];
+                for (slot, id) in key.iter_mut().zip(&ids) {
+                    let index = self
+                        .node_index
+                        .get(id)
+                        .map(|(i, _)| new_index[*i])
+                        .filter(|&i| i != usize::MAX);
+                    let Some(index) = index else {
+                        return Err(error(
+                            &file,
+                            line,
+                            format!("segment set {sid} lists node {id}, which no element uses"),
+                        ));
+                    };
+                    *slot = index;
+                }
+                key.sort_unstable();
+                let Some(face) = faces.get(&key) else {
+                    return Err(error(
+                        &file,
+                        line,
+                        format!(
+                            "segment set {sid}: the segment of nodes {ids:?} is not a boundary face of the mesh"
+                        ),
+                    ));
+                };
+                picked.push(*face);
+            }
+            segment_sets.push((sid, title, picked));
+        }
         Ok(FileMesh {
-            mesh: Mesh { nodes, hexes },
+            mesh,
             node_ids,
             unused_nodes,
             element_ids,
             element_parts,
             parts,
             node_sets,
+            segment_sets,
             skipped: self.skipped,
         })
     }

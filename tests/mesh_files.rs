@@ -41,7 +41,8 @@ fn read(text: &str) -> Result<FileMesh, keyword::MeshFileError> {
 
 /// The hand-written deck (fixed width, millimetres, scale 1e-3): 8 nodes, one element of
 /// 2 × 3 × 4 mm, 24e−9 m³ to 1e-12, in part 1 'brick', the node set 7 'base' of the four
-/// nodes at z = 0, and the keywords kcview does not read named once each.
+/// nodes at z = 0, the segment set 3 'top' of the face at z = 4 mm (outward normal +z), and
+/// the keywords kcview does not read named once each.
 #[test]
 fn a_fixed_width_deck_gives_its_brick() {
     let deck = keyword::read(&data("one-brick.k"), 1e-3).unwrap();
@@ -57,8 +58,27 @@ fn a_fixed_width_deck_gives_its_brick() {
     assert_eq!(deck.parts[&1], "brick");
     assert_eq!(deck.node_set(Some(7), None), Some(&[0, 1, 2, 3][..]));
     assert_eq!(deck.node_set(None, Some("base")), Some(&[0, 1, 2, 3][..]));
+    let top = deck.segment_set(None, Some("top")).unwrap();
+    assert_eq!(top.len(), 1);
+    let x = top[0].map(|i| deck.mesh.nodes[i]);
+    let normal = (x[2] - x[0]).cross(&(x[3] - x[1]));
+    assert!(
+        normal.z > 0.0 && x.iter().all(|p| (p.z - 4e-3).abs() < 1e-15),
+        "{x:?}"
+    );
     let skipped: Vec<&str> = deck.skipped.iter().map(String::as_str).collect();
     assert_eq!(skipped, ["*MAT_ELASTIC", "*SECTION_SOLID", "*TITLE"]);
+    let diagonal = brick_text().replace(
+        "         5         6         7         8       0.0",
+        "         1         2         7         8       0.0",
+    );
+    let e = read(&diagonal).err().unwrap().to_string();
+    assert!(
+        e.starts_with(
+            "deck.k:40: segment set 3: the segment of nodes [1, 2, 7, 8] is not a boundary face"
+        ),
+        "{e}"
+    );
 }
 
 /// The same brick in free format (commas) and in long format (`LONG=Y`, 20-character fields)
@@ -267,7 +287,18 @@ fn a_scenario_takes_the_deck_and_its_node_sets() {
         let (model, _) = loaded.build().unwrap();
         assert_eq!(model.conditions.kinematic[0].nodes, [0, 1, 2, 3]);
     }
-    let e = load(r#"{ set = "top" }"#, "one-brick.k")
+    // The segment set 'top' as faces of a pressure load, and as nodes.
+    let file = dir.path().join("brick.toml");
+    let text = scenario(r#"{ set = "top" }"#, "one-brick.k")
+        + "[[condition]]\ntype = \"pressure\"\nfaces = { set = 3 }\npressure = 1e6\n";
+    std::fs::write(&file, text).unwrap();
+    let (model, _) = scenario::load_file(&file, &[]).unwrap().build().unwrap();
+    assert_eq!(model.conditions.kinematic[0].nodes, [4, 5, 6, 7]);
+    let mut face = model.conditions.pressures[0].faces.clone();
+    assert_eq!(face.len(), 1);
+    face[0].sort_unstable();
+    assert_eq!(face[0], [4, 5, 6, 7]);
+    let e = load(r#"{ set = "bottom" }"#, "one-brick.k")
         .unwrap()
         .build()
         .err()
@@ -275,7 +306,7 @@ fn a_scenario_takes_the_deck_and_its_node_sets() {
         .to_string();
     assert!(
         e.contains(
-            "condition[0].nodes.set: no node set 'top' in the mesh file (its sets: 7 'base')"
+            "condition[0].nodes.set: no node or segment set 'bottom' in the mesh file (its sets: 7 'base', 3 'top')"
         ),
         "{e}"
     );

@@ -64,7 +64,7 @@ pub(super) fn block_lines(
 fn blast_load(
     mesh: &Mesh,
     charge: &Charge,
-    faces: Option<&[bool]>,
+    faces: Option<Vec<crate::mesh::Face>>,
     symmetry: &[Selection],
     size: f64,
 ) -> Result<Pressure, (&'static str, String)> {
@@ -75,7 +75,7 @@ fn blast_load(
         })
     };
     let picked: Vec<crate::mesh::Face> = match faces {
-        Some(mask) => faces_of(mesh, mask),
+        Some(faces) => faces,
         None => mesh.boundary_faces(),
     }
     .into_iter()
@@ -176,28 +176,39 @@ impl Loaded {
                 "names a node set of a mesh file, and this scenario's mesh is not read from one (mesh.type = \"file\")",
             )));
         };
-        let nodes = match name {
-            SetName::Id(id) => deck.node_set(Some(*id), None),
-            SetName::Title(t) => deck.node_set(None, Some(t)),
-        }
-        .ok_or_else(|| {
-            BuildError::Scenario(invalid(
-                file,
-                &format!("{field}.set"),
-                &format!(
-                    "no node set {name} in the mesh file (its sets: {})",
-                    deck.node_sets
-                        .iter()
-                        .map(|(id, t, _)| if t.is_empty() {
-                            id.to_string()
-                        } else {
-                            format!("{id} '{t}'")
-                        })
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            ))
-        })?;
+        let (id, title) = match name {
+            SetName::Id(id) => (Some(*id), None),
+            SetName::Title(t) => (None, Some(t.as_str())),
+        };
+        let of_segments: Option<Vec<usize>> = deck.segment_set(id, title).map(|faces| {
+            let mut nodes: Vec<usize> = faces.iter().flatten().copied().collect();
+            nodes.sort_unstable();
+            nodes.dedup();
+            nodes
+        });
+        let nodes = deck
+            .node_set(id, title)
+            .or(of_segments.as_deref())
+            .ok_or_else(|| {
+                BuildError::Scenario(invalid(
+                    file,
+                    &format!("{field}.set"),
+                    &format!(
+                        "no node or segment set {name} in the mesh file (its sets: {})",
+                        deck.node_sets
+                            .iter()
+                            .map(|(id, t, _)| (id, t))
+                            .chain(deck.segment_sets.iter().map(|(id, t, _)| (id, t)))
+                            .map(|(id, t)| if t.is_empty() {
+                                id.to_string()
+                            } else {
+                                format!("{id} '{t}'")
+                            })
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ))
+            })?;
         let mut mask = vec![false; mesh.nodes.len()];
         for &i in nodes {
             if let Some(slot) = mask.get_mut(i) {
@@ -279,6 +290,26 @@ impl Loaded {
             .into_iter()
             .map(|m| m.map_or(by_part.values().copied().next().unwrap_or(0), |(m, _)| m))
             .collect())
+    }
+
+    /// The boundary faces `sel` picks: a segment set of the mesh file it names, or the faces
+    /// whose four nodes [`Loaded::picks`] picks.
+    fn faces(
+        &self,
+        sel: &Selection,
+        mesh: &Mesh,
+        size: f64,
+        field: &str,
+    ) -> Result<Vec<crate::mesh::Face>, BuildError> {
+        let segments = match (&sel.set, &self.mesh_file) {
+            (Some(SetName::Id(id)), Some(deck)) => deck.segment_set(Some(*id), None),
+            (Some(SetName::Title(t)), Some(deck)) => deck.segment_set(None, Some(t)),
+            _ => None,
+        };
+        match segments {
+            Some(faces) => Ok(faces.to_vec()),
+            None => Ok(faces_of(mesh, &self.picks(sel, mesh, size, field)?)),
+        }
     }
 
     /// The mesh of the scenario.
@@ -566,7 +597,7 @@ impl Loaded {
                     pressure,
                     curve: c,
                 } => {
-                    let picked = faces_of(mesh, &self.picks(faces, mesh, size, &f("faces"))?);
+                    let picked = self.faces(faces, mesh, size, &f("faces"))?;
                     if picked.is_empty() {
                         return Err(BuildError::Scenario(invalid(
                             file,
@@ -595,11 +626,11 @@ impl Loaded {
                         burst: *burst,
                         detonation: *detonation,
                     };
-                    let mask = match faces {
-                        Some(sel) => Some(self.picks(sel, mesh, size, &f("faces"))?),
+                    let picked = match faces {
+                        Some(sel) => Some(self.faces(sel, mesh, size, &f("faces"))?),
                         None => None,
                     };
-                    let pressure = blast_load(mesh, &charge, mask.as_deref(), &symmetry, size)
+                    let pressure = blast_load(mesh, &charge, picked, &symmetry, size)
                         .map_err(|(field, e)| BuildError::Scenario(invalid(file, &f(field), &e)))?;
                     conditions.pressures.push(pressure);
                 }

@@ -32,4 +32,10 @@ $#     sid       da1       da2       da3       da4    solver
          7       0.0       0.0       0.0       0.0      MECH
 $#    nid1      nid2      nid3      nid4      nid5      nid6      nid7      nid8
          1         2         3         4
+*SET_SEGMENT_TITLE
+top
+$#     sid       da1       da2       da3       da4    solver
+         3       0.0       0.0       0.0       0.0      MECH
+$#      n1        n2        n3        n4        a1        a2        a3        a4
+         5         6         7         8       0.0       0.0       0.0       0.0
 *END
