@@ -104,15 +104,16 @@ enum Block {
     Skipped,
 }
 
-/// Where a card was read: the file and the line.
-type At = (PathBuf, usize);
+/// Where a card was read: the file and the line (0 where a format has no lines).
+pub(crate) type At = (PathBuf, usize);
 
 /// A segment as read: its four node ids, and where.
-type Segment = ([i64; 4], At);
+pub(crate) type Segment = ([i64; 4], At);
 
-/// A deck being read: what has been gathered so far, by id.
+/// A mesh file being read (a keyword deck, or a Gmsh file through [`crate::gmsh`]): what
+/// has been gathered so far, by id; [`Reader::finish`] checks it and builds the mesh.
 #[derive(Default)]
-struct Reader {
+pub(crate) struct Reader {
     nodes: Vec<Vec3>,
     node_ids: Vec<i64>,
     node_index: BTreeMap<i64, (usize, At)>,
@@ -133,26 +134,20 @@ struct Reader {
 
 /// Reads the deck at `path` with every coordinate multiplied by `scale`.
 pub fn read(path: &Path, scale: f64) -> Result<FileMesh, MeshFileError> {
-    let mut reader = Reader {
-        scale,
-        ..Reader::default()
-    };
+    let mut reader = Reader::new(scale);
     reader.file(path)?;
     reader.finish(path)
 }
 
 /// Reads a deck from `text`, as if from the file `path` (includes are resolved beside it).
 pub fn parse(text: &str, path: &Path, scale: f64) -> Result<FileMesh, MeshFileError> {
-    let mut reader = Reader {
-        scale,
-        ..Reader::default()
-    };
+    let mut reader = Reader::new(scale);
     reader.open.push(path.to_path_buf());
     reader.text(text, path)?;
     reader.finish(path)
 }
 
-fn error(path: &Path, line: usize, reason: impl Into<String>) -> MeshFileError {
+pub(crate) fn error(path: &Path, line: usize, reason: impl Into<String>) -> MeshFileError {
     MeshFileError {
         path: path.to_path_buf(),
         line,
@@ -161,6 +156,49 @@ fn error(path: &Path, line: usize, reason: impl Into<String>) -> MeshFileError {
 }
 
 impl Reader {
+    /// A reader that multiplies every coordinate by `scale`.
+    pub(crate) fn new(scale: f64) -> Reader {
+        Reader {
+            scale,
+            ..Reader::default()
+        }
+    }
+
+    /// Node `id` at `x` (unscaled), read at `at`; a second definition of an id is refused.
+    pub(crate) fn add_node(&mut self, id: i64, x: [f64; 3], at: At) -> Result<(), MeshFileError> {
+        if let Some((_, (p, l))) = self.node_index.get(&id) {
+            let first = if *l > 0 {
+                format!(" (first at {}:{l})", p.display())
+            } else {
+                String::new()
+            };
+            return Err(error(
+                &at.0,
+                at.1,
+                format!("node {id} is defined twice{first}"),
+            ));
+        }
+        self.node_index.insert(id, (self.nodes.len(), at));
+        self.node_ids.push(id);
+        self.nodes.push(Vec3::from(x) * self.scale);
+        Ok(())
+    }
+
+    /// Part `id` titled `title`, read at `at`.
+    pub(crate) fn add_part(&mut self, id: i64, title: String, at: At) {
+        self.parts.insert(id, (title, at));
+    }
+
+    /// A node set of node ids, and a segment set of four node ids a segment.
+    pub(crate) fn add_sets(
+        &mut self,
+        nodes: Vec<(i64, String, Vec<i64>, At)>,
+        segments: Vec<(i64, String, Vec<Segment>, At)>,
+    ) {
+        self.node_sets.extend(nodes);
+        self.segment_sets.extend(segments);
+    }
+
     fn file(&mut self, path: &Path) -> Result<(), MeshFileError> {
         if self.open.iter().any(|p| p == path) {
             return Err(error(path, 0, "includes itself (an *INCLUDE cycle)"));
@@ -237,18 +275,9 @@ impl Reader {
                     let id = integer(&f, 0, "NID", path, line)?;
                     let mut x = [0.0; 3];
                     for (a, name) in ["X", "Y", "Z"].iter().enumerate() {
-                        x[a] = real(&f, a + 1, name, path, line)? * self.scale;
+                        x[a] = real(&f, a + 1, name, path, line)?;
                     }
-                    if let Some((_, (p, l))) = self.node_index.get(&id) {
-                        return Err(error(
-                            path,
-                            line,
-                            format!("node {id} is defined twice (first at {}:{l})", p.display()),
-                        ));
-                    }
-                    self.node_index.insert(id, (self.nodes.len(), at));
-                    self.node_ids.push(id);
-                    self.nodes.push(Vec3::from(x));
+                    self.add_node(id, x, at)?;
                 }
                 Block::Solid { pending } => {
                     let f = fields(card, &[element_width; 10]);
@@ -379,7 +408,8 @@ impl Reader {
         }
     }
 
-    fn element(
+    /// Element `eid` of part `pid` on the nodes `nodes` (ids), read at `at`.
+    pub(crate) fn element(
         &mut self,
         eid: i64,
         pid: i64,
@@ -412,7 +442,9 @@ impl Reader {
         Ok(())
     }
 
-    fn finish(self, path: &Path) -> Result<FileMesh, MeshFileError> {
+    /// Checks what was read (every node referenced defined, every element right-handed, every
+    /// part used, every segment a boundary face) and builds the mesh.
+    pub(crate) fn finish(self, path: &Path) -> Result<FileMesh, MeshFileError> {
         if self.nodes.is_empty() {
             return Err(error(path, 0, "no *NODE card"));
         }

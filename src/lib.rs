@@ -22,6 +22,7 @@ pub mod coupling;
 pub mod fe;
 pub mod fracture;
 pub mod frame;
+pub mod gmsh;
 pub mod keyword;
 pub mod material;
 pub mod material_point;

@@ -35,6 +35,22 @@ fn file_mesh(path: &str) -> String {
     format!("end_time = 1e-6\n[mesh]\ntype = \"file\"\npath = \"{path}\"\nscale = 1e-3\n")
 }
 
+/// The built-in Taylor bar's scenario with its mesh read from a file: `mesh` gives the
+/// `[mesh]` table's path (and scale) after `type = "file"`.
+fn taylor_bar_on(mesh: &str) -> String {
+    let original = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/taylor-bar.toml"),
+    )
+    .unwrap();
+    let start = original.find("[mesh]").unwrap();
+    let end = start + original[start..].find("\n\n").unwrap();
+    format!(
+        "{}[mesh]\ntype = \"file\"\n{mesh}\nmaterial = \"copper\"{}",
+        &original[..start],
+        &original[end..]
+    )
+}
+
 fn read(text: &str) -> Result<FileMesh, keyword::MeshFileError> {
     keyword::parse(text, Path::new("deck.k"), 1e-3)
 }
@@ -228,17 +244,7 @@ fn the_taylor_bar_from_a_deck_runs_as_the_built_in_one() {
     deck += "*END\n";
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("rod.key"), deck).unwrap();
-    let original = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/taylor-bar.toml"),
-    )
-    .unwrap();
-    let start = original.find("[mesh]").unwrap();
-    let end = start + original[start..].find("\n\n").unwrap();
-    let text = format!(
-        "{}[mesh]\ntype = \"file\"\npath = \"rod.key\"\nmaterial = \"copper\"{}",
-        &original[..start],
-        &original[end..]
-    );
+    let text = taylor_bar_on("path = \"rod.key\"");
     let file = dir.path().join("rod.toml");
     std::fs::write(&file, &text).unwrap();
     let from_deck = scenario::load_file(&file, &sets).unwrap();
@@ -414,4 +420,83 @@ fn each_part_takes_its_material() {
         .unwrap()
         .to_string();
     assert!(e.contains("mesh.material: give either `material`"), "{e}");
+}
+
+/// Gmsh 4.1 meshes made by Gmsh itself (`tests/data/cube.geo`): the unit cube of 2 × 2 × 2
+/// hexahedra reads the same from the ASCII and the binary file: 27 nodes, 8 elements of
+/// 1/8 mm³ each, right-handed, in part 5 'cube', the node set 'bottom' of the 9 nodes at
+/// z = 0 and the segment set 'bottom' of its 4 faces.
+#[test]
+fn a_gmsh_cube_reads_the_same_from_ascii_and_binary() {
+    let ascii = kcview::gmsh::read(&data("cube.msh"), 1e-3).unwrap();
+    let binary = kcview::gmsh::read(&data("cube-bin.msh"), 1e-3).unwrap();
+    for m in [&ascii, &binary] {
+        assert_eq!(m.mesh.nodes.len(), 27);
+        assert_eq!(m.mesh.hexes.len(), 8);
+        for hex in &m.mesh.hexes {
+            let v = hex_volume(&hex.map(|i| m.mesh.nodes[i]));
+            assert!((v / 0.125e-9 - 1.0).abs() < 1e-9, "{v}");
+        }
+        assert_eq!(m.parts[&5], "cube");
+        let bottom = m.node_set(None, Some("bottom")).unwrap();
+        assert_eq!(bottom.len(), 9);
+        assert!(bottom.iter().all(|&i| m.mesh.nodes[i].z == 0.0));
+        assert_eq!(m.segment_set(None, Some("bottom")).unwrap().len(), 4);
+    }
+    assert_eq!(ascii.mesh.nodes, binary.mesh.nodes);
+    assert_eq!(ascii.mesh.hexes, binary.mesh.hexes);
+}
+
+/// A Gmsh volume of tetrahedra is refused, naming the element type; truncated and corrupted
+/// copies of the cube never panic.
+#[test]
+fn gmsh_tetrahedra_are_refused_and_bad_files_never_panic() {
+    let e = kcview::gmsh::read(&data("tet.msh"), 1.0)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("elements of type Tet4") && e.contains("8-node hexahedra only"),
+        "{e}"
+    );
+    for name in ["cube.msh", "cube-bin.msh"] {
+        let bytes = std::fs::read(data(name)).unwrap();
+        let mut seed = common::Noise::new(11);
+        for cut in (0..bytes.len()).step_by(7) {
+            let _ = kcview::gmsh::parse(&bytes[..cut], Path::new(name), 1.0);
+        }
+        for _ in 0..500 {
+            let mut copy = bytes.clone();
+            let at = ((seed.next() + 1.0) * 0.5 * copy.len() as f64) as usize % copy.len();
+            copy[at] = ((seed.next() + 1.0) * 127.0) as u8;
+            let _ = kcview::gmsh::parse(&copy, Path::new(name), 1.0);
+        }
+    }
+}
+
+/// A rod meshed by Gmsh, not by kcview (`tests/data/rod.geo`: a quarter O-grid of its own,
+/// 10 elements across the radius and 100 along, 9,191 nodes), gives the Taylor bar within the
+/// published bands, 21.4 mm ± 2 % and 7.0 mm ± 5 % (measured: 21.620 mm and 6.814 mm, 11,786
+/// steps; the built-in rod gives 21.622 and 6.842 mm). About 3 minutes on 2 threads: run with
+/// `cargo test --release --test mesh_files gmsh_rod -- --ignored --nocapture`.
+#[test]
+#[ignore = "3 minutes: the default-resolution Taylor bar on a Gmsh mesh"]
+fn gmsh_rod_gives_the_taylor_bar() {
+    let text = taylor_bar_on(&format!(
+        "path = \"{}\"\nscale = 1e-3",
+        data("rod.msh").display()
+    ));
+    let loaded = scenario::parse(&text, "gmsh rod", "gmsh-rod", &[]).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let (outcome, error) = common::run_to_end(&loaded, &model, &mut state, |_| {});
+    assert_eq!(outcome, kcview::run::Outcome::Completed);
+    let (length, radius) = common::taylor_bar_shape(&state);
+    eprintln!(
+        "gmsh rod: {} points, final length {:.3} mm, mushroom radius {:.3} mm, {} steps",
+        model.points(),
+        length * 1e3,
+        radius * 1e3,
+        state.clock.step
+    );
+    common::assert_taylor_bar_bands(length, radius, error, (0.02, 0.05));
 }

@@ -119,13 +119,7 @@ fn taylor_bar(overrides: &[&str]) -> (f64, f64, f64) {
     );
     let (outcome, max_error) = run_to_end(&loaded, &model, &mut state, |_| {});
     assert_eq!(outcome, Outcome::Completed);
-    let length = state.motion.x.iter().map(|x| x.z).fold(f64::MIN, f64::max);
-    let radius = state
-        .motion
-        .x
-        .iter()
-        .map(|x| x.x.hypot(x.y))
-        .fold(0.0, f64::max);
+    let (length, radius) = common::taylor_bar_shape(&state);
     let peak = (0..model.points())
         .map(|i| state.variable(&model, i, "plastic_strain").unwrap())
         .fold(0.0, f64::max);

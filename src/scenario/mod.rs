@@ -166,10 +166,18 @@ pub fn parse_in(
         .clone()
         .unwrap_or_else(|| default_name.to_string());
     let (mesh_file, warnings) = match &scenario.mesh {
-        MeshSection::File { path, scale, .. } => {
+        MeshSection::File {
+            path,
+            scale,
+            format,
+            ..
+        } => {
             let file = folder.join(path);
-            let read = crate::keyword::read(&file, *scale)
-                .map_err(|e| invalid(&source, "mesh.path", &e.to_string()))?;
+            let read = match format.or_else(|| MeshFormat::of_path(path)) {
+                Some(MeshFormat::Gmsh) => crate::gmsh::read(&file, *scale),
+                _ => crate::keyword::read(&file, *scale),
+            }
+            .map_err(|e| invalid(&source, "mesh.path", &e.to_string()))?;
             let mut warnings = Vec::new();
             if !read.skipped.is_empty() {
                 warnings.push(format!(

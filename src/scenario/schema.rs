@@ -295,12 +295,14 @@ pub enum MeshSection {
         /// Name of the body's material.
         material: String,
     },
-    /// A mesh read from a file ([`crate::keyword`]: LS-DYNA keyword decks).
+    /// A mesh read from a file: an LS-DYNA keyword deck ([`crate::keyword`]) or a Gmsh mesh
+    /// ([`crate::gmsh`]).
     File {
         /// The file, relative to the scenario file's folder (to the current folder for a
         /// built-in scenario).
         path: String,
-        /// Its format (default: from the extension, `.k`, `.key` or `.dyn` for `keyword`).
+        /// Its format (default: from the extension, `.k`, `.key` or `.dyn` for `keyword`, `.msh`
+        /// for `gmsh`).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         format: Option<MeshFormat>,
         /// Every coordinate times this (default 1; 1e-3 for a deck in millimetres).
@@ -322,6 +324,8 @@ pub enum MeshSection {
 pub enum MeshFormat {
     /// An LS-DYNA keyword deck.
     Keyword,
+    /// A Gmsh mesh, format 4.1 (ASCII or binary).
+    Gmsh,
 }
 
 impl MeshFormat {
@@ -331,7 +335,11 @@ impl MeshFormat {
             .extension()?
             .to_string_lossy()
             .to_ascii_lowercase();
-        matches!(ext.as_str(), "k" | "key" | "dyn").then_some(MeshFormat::Keyword)
+        match ext.as_str() {
+            "k" | "key" | "dyn" => Some(MeshFormat::Keyword),
+            "msh" => Some(MeshFormat::Gmsh),
+            _ => None,
+        }
     }
 }
 

@@ -255,7 +255,7 @@ fn mesh(mesh: &MeshSection, file: &str) -> Result<(), ScenarioError> {
                 return Err(invalid(
                     file,
                     "mesh.format",
-                    &format!("cannot be told from the extension of '{path}': give format = \"keyword\" (LS-DYNA, .k, .key, .dyn)"),
+                    &format!("cannot be told from the extension of '{path}': give format = \"keyword\" (LS-DYNA, .k, .key, .dyn) or \"gmsh\" (.msh)"),
                 ));
             }
             Ok(())

@@ -277,6 +277,16 @@ pub fn boundary_forces(model: &Model, piola: Mat3) -> Vec<Vec3> {
         .collect()
 }
 
+/// A Taylor bar's final length (its largest z) and mushroom radius (its largest distance from
+/// the axis, at the impact face), in m.
+pub fn taylor_bar_shape(state: &State) -> (f64, f64) {
+    let x = &state.motion.x;
+    (
+        x.iter().map(|x| x.z).fold(f64::MIN, f64::max),
+        x.iter().map(|x| x.x.hypot(x.y)).fold(0.0, f64::max),
+    )
+}
+
 /// The Taylor bar against the published final length 21.4 mm (21.26–21.66) and mushroom
 /// radius 7.0 mm (6.9–7.2), within the relative bands `(length_band, radius_band)`, and an
 /// energy balance error below 1 % (lengths in m).
