@@ -447,8 +447,9 @@ fn a_gmsh_cube_reads_the_same_from_ascii_and_binary() {
     assert_eq!(ascii.mesh.hexes, binary.mesh.hexes);
 }
 
-/// A Gmsh volume of tetrahedra is refused, naming the element type; truncated and corrupted
-/// copies of the cube never panic.
+/// A Gmsh volume of tetrahedra is refused, naming the element type; a hexahedron mirrored (its
+/// faces N1–N4 and N5–N8 swapped) is refused naming it; truncated and corrupted copies of the
+/// cube never panic.
 #[test]
 fn gmsh_tetrahedra_are_refused_and_bad_files_never_panic() {
     let e = kcview::gmsh::read(&data("tet.msh"), 1.0)
@@ -457,6 +458,17 @@ fn gmsh_tetrahedra_are_refused_and_bad_files_never_panic() {
         .to_string();
     assert!(
         e.contains("elements of type Tet4") && e.contains("8-node hexahedra only"),
+        "{e}"
+    );
+    let cube = std::fs::read_to_string(data("cube.msh")).unwrap();
+    let mirrored = cube.replace("5 1 9 21 12 17 22 27 25 ", "5 17 22 27 25 1 9 21 12 ");
+    assert_ne!(mirrored, cube);
+    let e = kcview::gmsh::parse(mirrored.as_bytes(), Path::new("cube.msh"), 1.0)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.starts_with("cube.msh: element 5 is inverted or flat"),
         "{e}"
     );
     for name in ["cube.msh", "cube-bin.msh"] {
