@@ -423,9 +423,10 @@ fn diagonal(axial: f64, lateral: f64) -> Mat3 {
     Mat3::from_diagonal(&crate::Vec3::new(axial, lateral, lateral))
 }
 
-/// The lateral rate x at which the lateral stress after a step (of `dt` at a point of `length`) from `point` with rate of
-/// deformation `d(x)` equals `target`: Newton's method with a finite-difference slope,
-/// safeguarded by bisection once a bracket is known. `Err` carries the residual left.
+/// The lateral rate x at which the lateral stress after a step (of `dt`, at a point of
+/// characteristic length `length`) from `point` with rate of deformation `d(x)` equals
+/// `target`: Newton's method with a finite-difference slope, safeguarded by bisection once a
+/// bracket is known. `Err` carries the residual left.
 fn solve(
     m: &Material,
     point: &Point,

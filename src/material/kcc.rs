@@ -40,6 +40,10 @@
 //!   dilatant plastic volumetric strain Δε_vᵖ = ω Δε̄ᵖ r′ d(r_f Δσ)/dp (ω = 0.5; ω = 1 is
 //!   associative), which the equation of state sees (its strain is ε_v − ε_vᵖ). λ grows
 //!   with the deviatoric Δε̄ᵖ only.
+//! - Crack band (opt-in, [`CrackBand`], `docs/method.md#crack-band`): past the peak the plastic
+//!   strain per unit of damage is stretched in proportion to the strength lost, so that a band
+//!   of points of characteristic length h dissipates G_f in tension and G_c in compression per
+//!   unit area at any h.
 //! - Pressure from the tabulated compaction equation of state: p(ε_v) piecewise linear
 //!   through ten points (ε_v = ln V/V₀ < 0 in compression), unloading from the most
 //!   compressed state reached along that point's unloading bulk modulus; tension follows the

@@ -231,6 +231,7 @@ impl Loaded {
         let file = self.source.as_str();
         let bad = |field: &str, reason: String| BuildError::Scenario(invalid(file, field, &reason));
         let mut by_part = std::collections::BTreeMap::new();
+        let mut name_of = std::collections::BTreeMap::new();
         for (key, name) in parts {
             let id: i64 = key.parse().map_err(|_| {
                 bad(
@@ -252,6 +253,7 @@ impl Loaded {
                 ));
             }
             by_part.insert(id, index_of(name));
+            name_of.insert(id, name.as_str());
         }
         for (id, title) in &deck.parts {
             if !by_part.contains_key(id) {
@@ -277,7 +279,7 @@ impl Loaded {
                             "mesh.parts",
                             format!(
                                 "node {} is shared by part {other}, of {}, and part {part}, of {}; kcview keeps one material per node",
-                                deck.node_ids[i], parts[&other.to_string()], parts[&part.to_string()]
+                                deck.node_ids[i], name_of[&other], name_of[&part]
                             ),
                         ));
                     }
