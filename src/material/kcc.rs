@@ -561,16 +561,19 @@ impl Kcc {
         dt: f64,
         length: Option<f64>,
     ) {
-        let (stretch_tension, stretch_compression) = match (&self.crack_band, length) {
-            (Some(band), Some(h)) => band.stretches(h),
+        // The crack band's factors on the damage rate past the peak, at the strength lost at
+        // the start of the step (1 without it).
+        let (scale_tension, scale_compression) = match (&self.crack_band, length) {
+            (Some(band), Some(h)) => {
+                let (k_tension, k_compression) = band.stretches(h);
+                let lost = 1.0 - self.eta_of(history[LAMBDA]);
+                (
+                    1.0 / (1.0 + (k_tension - 1.0) * lost),
+                    1.0 / (1.0 + (k_compression - 1.0) * lost),
+                )
+            }
             _ => (1.0, 1.0),
         };
-        // The stretch at the strength lost at the start of the step.
-        let lost = 1.0 - self.eta_of(history[LAMBDA]);
-        let (scale_tension, scale_compression) = (
-            1.0 / (1.0 + (stretch_tension - 1.0) * lost),
-            1.0 / (1.0 + (stretch_compression - 1.0) * lost),
-        );
         let (_, g) = self.moduli();
         let lambda_m = self.lambda_m();
         let ft = self.tensile_strength;
@@ -696,6 +699,10 @@ impl Kcc {
 /// λ_m = `peak` taken `scale` times (the crack band; before the peak the hardening is the
 /// law's own).
 fn soften(lambda: f64, d_lambda: f64, scale: f64, peak: f64) -> f64 {
+    if scale == 1.0 {
+        // The law itself, to the last bit.
+        return d_lambda;
+    }
     let before = (peak - lambda).clamp(0.0, d_lambda);
     before + scale * (d_lambda - before)
 }
