@@ -381,27 +381,39 @@ impl UnionFind {
 /// The fragment table as CSV: one row per fragment, heaviest first.
 pub fn csv(fragments: &Fragments) -> String {
     let mut rows: Vec<&Fragment> = fragments.list.iter().collect();
-    rows.sort_by(|a, b| b.mass.total_cmp(&a.mass).then(a.id.cmp(&b.id)));
-    let mut out = String::from(
-        "fragment,points,mass_kg,centroid_x_m,centroid_y_m,centroid_z_m,\
-         velocity_x_m_s,velocity_y_m_s,velocity_z_m_s,kinetic_energy_j\n",
-    );
+    sort_heaviest_first(&mut rows);
+    let mut out = format!("{CSV_HEADER}\n");
     for f in rows {
-        out.push_str(&format!(
-            "{},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}\n",
-            f.id,
-            f.points,
-            f.mass,
-            f.centroid.x,
-            f.centroid.y,
-            f.centroid.z,
-            f.velocity.x,
-            f.velocity.y,
-            f.velocity.z,
-            f.kinetic_energy
-        ));
+        out.push_str(&csv_row(f));
+        out.push('\n');
     }
     out
+}
+
+/// The columns of a fragment table ([`csv`], [`csv_row`]).
+pub const CSV_HEADER: &str = "fragment,points,mass_kg,centroid_x_m,centroid_y_m,centroid_z_m,\
+     velocity_x_m_s,velocity_y_m_s,velocity_z_m_s,kinetic_energy_j";
+
+/// One fragment as a row of [`CSV_HEADER`]'s columns (no line end).
+pub fn csv_row(f: &Fragment) -> String {
+    format!(
+        "{},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
+        f.id,
+        f.points,
+        f.mass,
+        f.centroid.x,
+        f.centroid.y,
+        f.centroid.z,
+        f.velocity.x,
+        f.velocity.y,
+        f.velocity.z,
+        f.kinetic_energy
+    )
+}
+
+/// The order of a fragment table's rows: heaviest first, then by id.
+pub fn sort_heaviest_first(rows: &mut [&Fragment]) {
+    rows.sort_by(|a, b| b.mass.total_cmp(&a.mass).then(a.id.cmp(&b.id)));
 }
 
 #[cfg(test)]

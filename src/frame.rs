@@ -3,7 +3,7 @@
 //! since the one before ([`Frames`]).
 
 use crate::material;
-use crate::record::{FragmentMark, Frame, History, Setup, Wall};
+use crate::record::{Frame, History, Setup, Wall};
 use crate::scenario::Loaded;
 use crate::solver::{Energies, Model, State};
 use crate::Vec3;
@@ -299,6 +299,7 @@ pub fn setup(loaded: &Loaded, model: &Model, first_dt: f64, threads: usize) -> S
         }))
         .collect(),
         surface_triangles: triangles(&model.surface),
+        bounds: [to_f32(&lo), to_f32(&hi)],
         point_radii: model
             .integration
             .volume
@@ -333,6 +334,7 @@ pub fn setup(loaded: &Loaded, model: &Model, first_dt: f64, threads: usize) -> S
             .map(|f| f.name().to_string())
             .collect(),
         body_mass: model.mass.iter().sum(),
+        fracture: model.fracture.is_some(),
         energy_series: ENERGY_SERIES.iter().map(|s| s.to_string()).collect(),
     }
 }
@@ -485,8 +487,8 @@ impl<'a> Frames<'a> {
                 }),
         );
         self.rebasings = state.conversion.rebasings.len();
-        let mut marks = Vec::new();
         let mut surface_triangles = None;
+        let mut elements_alive = None;
         if let Some(fracture) = &state.fracture {
             events.extend(
                 fracture.events[self.breaks..]
@@ -500,17 +502,8 @@ impl<'a> Frames<'a> {
                 surface_triangles = Some(triangles(
                     &model.mesh.boundary_faces_of(|e| fracture.alive[e]),
                 ));
+                elements_alive = Some(fracture.alive.clone());
             }
-            marks = fragments
-                .iter()
-                .flat_map(|f| &f.list)
-                .map(|f| FragmentMark {
-                    id: f.id as u32,
-                    centroid: to_f32(&f.centroid),
-                    mass: f.mass,
-                    points: f.points as u32,
-                })
-                .collect();
         }
         events.sort_by(|a, b| a.0.total_cmp(&b.0));
         Frame {
@@ -522,7 +515,7 @@ impl<'a> Frames<'a> {
                 .map(|f| (f.name().to_string(), f.values(model, state, fragment_of)))
                 .collect(),
             history: std::mem::take(&mut self.history),
-            fragments: marks,
+            fragments: fragments.map(|f| f.list).unwrap_or_default(),
             events,
             surface_triangles,
             projectiles: model
@@ -537,6 +530,7 @@ impl<'a> Frames<'a> {
                         .collect()
                 })
                 .collect(),
+            elements_alive,
         }
     }
 }

@@ -1,17 +1,18 @@
 //! Running a scenario: the step loop with its output schedule ([`drive`]), and the whole run
-//! with a worker thread, the recorder thread, a progress bar, Ctrl-C and a summary
-//! ([`run_scenario`]).
+//! with a worker thread, the recorder thread (and with `--vtu` the export thread), a progress
+//! bar, Ctrl-C and a summary ([`run_scenario`]).
 //!
-//! Back-pressure: frames travel over a bounded channel of [`FRAME_QUEUE`] frames; when the
-//! recorder falls behind, the solver waits. No frame is dropped.
+//! Back-pressure: frames travel over bounded channels of [`FRAME_QUEUE`] frames; when the
+//! recorder or the export falls behind, the solver waits. No frame is dropped.
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use crate::export::Exporter;
 use crate::frame::{self, Frames};
-use crate::record::{self, Message, Sink};
+use crate::record::{self, Frame, Message, Sink};
 use crate::scenario::{BuildError, Loaded};
 use crate::solver::{self, BalanceMonitor, Energies, Failure, Model, State};
 use crate::Vec3;
@@ -132,6 +133,8 @@ pub struct RunOptions {
     pub live: bool,
     /// Show a progress bar.
     pub progress: bool,
+    /// Also export every frame for ParaView into this folder ([`crate::export`]).
+    pub vtu: Option<PathBuf>,
 }
 
 /// What a run did.
@@ -176,6 +179,8 @@ pub struct RunSummary {
     pub fracture: Option<FractureSummary>,
     /// Every rigid projectile's tip position (m) and speed along its axis (m/s) at the end.
     pub projectiles: Vec<crate::bc::ProjectileMotion>,
+    /// With `--vtu`: the `.pvd` collection and the frames exported.
+    pub export: Option<(PathBuf, usize)>,
 }
 
 /// What broke in a run with fracture criteria.
@@ -226,6 +231,12 @@ pub enum RunError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// The ParaView export could not be written.
+    #[error(transparent)]
+    Export(#[from] crate::export::ExportError),
+    /// The export thread stopped abnormally.
+    #[error("the ParaView export thread stopped abnormally; the files written so far stay")]
+    ExporterPanicked,
     /// The thread pool could not be made.
     #[error("cannot start {threads} solver threads: {reason}")]
     Threads {
@@ -248,14 +259,23 @@ pub fn run_scenario(
     let (model, state) = pool.install(|| loaded.build())?;
     let setup = frame::setup(loaded, &model, state.clock.dt, options.threads);
     let (tx, rx) = crossbeam::channel::bounded::<Message>(FRAME_QUEUE);
+    let exporter = match &options.vtu {
+        Some(dir) => Some(start_exporter(dir, loaded, &model)?),
+        None => None,
+    };
     let recorder = start_recorder(options, setup, rx)?;
     let schedule = Schedule::of(loaded);
     let progress = Arc::new(Progress::default());
+    let (export_tx, exporter) = exporter.unzip();
     let worker = {
         let (progress, stop, tx) = (progress.clone(), stop.clone(), tx.clone());
         std::thread::spawn(move || {
+            let sinks = FrameSinks {
+                recorder: tx,
+                export: export_tx,
+            };
             let run =
-                pool.install(|| record_steps(&model, state, &schedule, &stop, &progress, &tx));
+                pool.install(|| record_steps(&model, state, &schedule, &stop, &progress, &sinks));
             (model, run)
         })
     };
@@ -285,7 +305,59 @@ pub fn run_scenario(
         Some(_) => Some(fracture_summary(&model, &run.state, options)?),
         None => None,
     };
-    Ok(summary(&model, run, stats, fracture))
+    let export = match exporter {
+        Some(handle) => {
+            let exported = handle.join().map_err(|_| RunError::ExporterPanicked)??;
+            Some((exported.collection(), exported.frames()))
+        }
+        None => None,
+    };
+    let mut summary = summary(&model, run, stats, fracture);
+    summary.export = export;
+    Ok(summary)
+}
+
+/// The export thread of a run: it writes every frame it receives until the channel closes,
+/// and hands the exporter back (or its first error, after which it stops receiving, so that
+/// the solver's next send fails and the run stops). The folder is made here, before any step.
+fn start_exporter(
+    dir: &std::path::Path,
+    loaded: &Loaded,
+    model: &Model,
+) -> Result<ExportThread, RunError> {
+    let mut exporter = Exporter::create(
+        dir,
+        &loaded.name,
+        &model.mesh,
+        &model.point_material,
+        model.fracture.is_some(),
+    )?;
+    let (tx, rx) = crossbeam::channel::bounded::<Box<Frame>>(FRAME_QUEUE);
+    let handle = std::thread::Builder::new()
+        .name("kcview-export".to_owned())
+        .spawn(move || {
+            for frame in rx {
+                exporter.write(&frame)?;
+            }
+            Ok(exporter)
+        })
+        .map_err(|source| crate::export::ExportError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+    Ok((tx, handle))
+}
+
+/// The export thread's frame channel and its handle.
+type ExportThread = (
+    crossbeam::channel::Sender<Box<Frame>>,
+    std::thread::JoinHandle<Result<Exporter, crate::export::ExportError>>,
+);
+
+/// Where the frames of a recorded run go: the recorder, and the ParaView export if asked for.
+struct FrameSinks {
+    recorder: crossbeam::channel::Sender<Message>,
+    export: Option<crossbeam::channel::Sender<Box<Frame>>>,
 }
 
 /// The recorder thread of a run: file only, or file and live viewer (the file only, with a
@@ -328,7 +400,7 @@ fn record_steps(
     schedule: &Schedule,
     stop: &AtomicBool,
     progress: &Progress,
-    tx: &crossbeam::channel::Sender<Message>,
+    sinks: &FrameSinks,
 ) -> WorkerRun {
     let start = Instant::now();
     let mut max_balance_error: f64 = 0.0;
@@ -345,7 +417,12 @@ fn record_steps(
                 frames.sample(s, e, balance.last_error());
             }
             Event::Frame(s) => {
-                if tx.send(Message::Frame(Box::new(frames.frame(s)))).is_err() {
+                let frame = Box::new(frames.frame(s));
+                let exported = sinks
+                    .export
+                    .as_ref()
+                    .is_none_or(|export| export.send(frame.clone()).is_ok());
+                if !exported || sinks.recorder.send(Message::Frame(frame)).is_err() {
                     stop.store(true, Ordering::Relaxed);
                 }
             }
@@ -463,6 +540,7 @@ fn summary(
                     count(|r| r > 0.0),
                 )
             }),
+        export: None,
         rebasing: model
             .rk
             .as_ref()
@@ -688,6 +766,14 @@ impl std::fmt::Display for RunSummary {
         }
         for (name, value, point) in &s.peaks {
             writeln!(f, "  largest {name} at the end: {value:.4} (point {point})")?;
+        }
+        if let Some((collection, frames)) = &s.export {
+            writeln!(
+                f,
+                "  ParaView: {} ({frames} frames; open it with `paraview {}`)",
+                collection.display(),
+                collection.display()
+            )?;
         }
         writeln!(
             f,

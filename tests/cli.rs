@@ -841,3 +841,35 @@ fn a_scenario_on_a_keyword_deck_checks_valid_and_warns() {
         "{err}"
     );
 }
+
+/// `--vtu` into a folder that cannot be made (a file stands at its path) is refused before any
+/// step, naming the path; into a new folder, the run writes the series and the summary says
+/// where and how to open it.
+#[test]
+fn the_paraview_export_folder_is_checked_and_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let blocker = dir.path().join("taken");
+    std::fs::write(&blocker, "a file, not a folder").unwrap();
+    let rrd = dir.path().join("bar.rrd");
+    let rrd = rrd.to_str().unwrap();
+    let sets = ["--set", "end_time=2e-6", "--set", "mesh.divisions=[2,2,20]"];
+    let mut args = vec!["scenario", "elastic-bar", "--quiet", "-o", rrd, "--vtu"];
+    let (code, _, err) = kcview(&[&args[..], &[blocker.to_str().unwrap()], &sets[..]].concat());
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains(&format!("cannot write {}", blocker.display())),
+        "{err}"
+    );
+
+    let folder = dir.path().join("vtu");
+    args.push(folder.to_str().unwrap());
+    let (code, out, err) = kcview(&[&args[..], &sets[..]].concat());
+    assert_eq!(code, 0, "{err}");
+    let pvd = folder.join("elastic-bar.pvd");
+    assert!(
+        out.contains(&format!("ParaView: {} (", pvd.display()))
+            && out.contains(&format!("paraview {}", pvd.display())),
+        "{out}"
+    );
+    assert!(pvd.is_file() && folder.join("elastic-bar_000000.vtu").is_file());
+}

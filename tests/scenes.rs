@@ -75,6 +75,7 @@ fn kalthoff_winkler_cracks_from_the_notch_tip() {
         output: rrd.clone(),
         live: false,
         progress: false,
+        vtu: None,
     };
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     kcview::run::run_scenario(&loaded, &options, stop).unwrap();

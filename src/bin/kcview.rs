@@ -87,6 +87,10 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Also write every frame for ParaView into this folder: one `.vtu` per frame, a
+        /// `.pvd` time series and, with fracture, the fragments of every frame as CSV.
+        #[arg(long, value_name = "DIR")]
+        vtu: Option<PathBuf>,
     },
     /// Run one material point through a prescribed path (a built-in case or a TOML file)
     /// and write a CSV of the response and a PNG chart beside it.
@@ -370,6 +374,7 @@ fn run_command(command: Command) -> Result<ExitCode, CliError> {
             overrides,
             live,
             quiet,
+            vtu,
         } => {
             let mut overrides = overrides.list();
             if let Some(m) = method {
@@ -377,7 +382,7 @@ fn run_command(command: Command) -> Result<ExitCode, CliError> {
             }
             let loaded = scenario::load(&name, &overrides)?;
             warn(&loaded);
-            let summary = record_run(&loaded, output, threads, live, quiet)?;
+            let summary = record_run(&loaded, output, threads, live, quiet, vtu)?;
             Ok(exit_code(&summary.outcome))
         }
     }
@@ -494,6 +499,7 @@ fn record_run(
     threads: Option<usize>,
     live: bool,
     quiet: bool,
+    vtu: Option<PathBuf>,
 ) -> Result<run::RunSummary, CliError> {
     let threads = solver_threads(threads)?;
     let output = output.unwrap_or_else(|| PathBuf::from(format!("{}.rrd", loaded.name)));
@@ -503,6 +509,7 @@ fn record_run(
         output,
         live,
         progress: !quiet,
+        vtu,
     };
     println!(
         "kcview: {} ({}), method {}, {}",
@@ -562,7 +569,7 @@ fn kalthoff(
             "kalthoff-winkler: the mesh has no cutout, so there is no notch tip to measure from",
         )
     })?;
-    let summary = record_run(&loaded, output, threads, false, quiet)?;
+    let summary = record_run(&loaded, output, threads, false, quiet, None)?;
     let read = kcview::record::read_rrd(&summary.path)?;
     let report = study::CrackReport {
         angle: study::crack_angle(&read, tip),
@@ -694,7 +701,7 @@ fn fracture(
     let mut last = ExitCode::SUCCESS;
     for (method, loaded) in &loads {
         let rrd = csv.with_file_name(format!("{}-{}.rrd", loaded.name, method.name()));
-        let summary = record_run(loaded, Some(rrd), threads, false, quiet)?;
+        let summary = record_run(loaded, Some(rrd), threads, false, quiet, None)?;
         let run = study::FractureRun::of(*method, &summary).ok_or_else(|| {
             argument(format!(
                 "{}: the scene has no fracture criteria (an override removed them?)",

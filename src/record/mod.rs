@@ -15,10 +15,11 @@
 //! | `world/points` | `Points3D`: positions and colours per frame, radii and class ids static; a `Sim` archetype with one f32 component per field (`Sim:R`, `Sim:plastic_strain`, ...); one colour variant per extra colour field (`PlasticStrainColors:colors`, ...); the fields constant by construction ([`Setup::static_fields`]) and their variants once, static |
 //! | `world/fe_surface` | `Mesh3D`: triangle indices at the first frame and again whenever elements die (temporal: static ones would hide the updates); vertex positions (all points) and vertex colours per frame |
 //! | `world/rigid/wall_{i}` | square outline (`LineStrips3D`) and a two-triangle `Mesh3D`, static |
-//! | `world/fragments` | `Points3D` per frame: one point per fragment at its centroid, radius from its mass, in its fragment colour; pieces of more than one point labelled with id, mass and points |
+//! | `world/debris` | `Points3D` per frame, with fracture: every fragment but the heaviest (the body) at its centroid, sized by its mass (screen points, 2.5 + 25 (m/M)^⅓), coloured by its speed (turbo over the running range from 0 m/s); pieces of more than one point labelled with id, mass, points and speed. Free points are one-point fragments |
 //! | `events` | `TextLog`: conversion, re-basing, failure and erosion events, each at its own simulated time |
 //! | `metrics/<suffix>` | `Scalars` sent in columns; `SeriesLines` style (static) for `metrics/energy/*` |
 //! | `metrics/fragments/count` | `Scalars`: the number of fragments, per frame |
+//! | `metrics/debris/{count,mass,kinetic_energy}` | `Scalars` per frame: the debris' number, mass (kg) and kinetic energy (J) |
 //! | `metrics/fragments/mass_histogram` | `BarChart` per frame: fragments per decade of mass over the body's, m/M ≤ 1e-5, (1e-5, 1e-4], …, (0.1, 1] |
 //! | `scenario` | the scenario TOML, static `TextDocument` (plain text) |
 //! | `run/metadata` | run metadata as a markdown table, static `TextDocument`, re-logged on finish |
@@ -71,8 +72,10 @@ pub const WORLD_PATH: &str = "world";
 pub const POINTS_PATH: &str = "world/points";
 /// FE boundary surface mesh.
 pub const FE_SURFACE_PATH: &str = "world/fe_surface";
-/// Fragment centroids.
-pub const FRAGMENTS_PATH: &str = "world/fragments";
+/// The debris: every fragment but the heaviest (the body), at its centroid.
+pub const DEBRIS_PATH: &str = "world/debris";
+/// The debris series: `count`, `mass` (kg) and `kinetic_energy` (J).
+pub const DEBRIS_SERIES_PATH: &str = "metrics/debris";
 /// Conversion, re-basing, failure and erosion events.
 pub const EVENTS_PATH: &str = "events";
 /// The number of fragments.
@@ -119,6 +122,9 @@ pub struct Setup {
     pub metadata: Vec<(String, String)>,
     /// FE boundary surface; indices are point (node) indices.
     pub surface_triangles: Vec<[u32; 3]>,
+    /// The body's bounding box (lower, upper corner): the 3D views start looking at it. An
+    /// empty box leaves the viewer's own eye.
+    pub bounds: [[f32; 3]; 2],
     /// Radius per point, static. Empty: viewer default radius.
     pub point_radii: Vec<f32>,
     /// Material class id per point, static. Empty: no class ids.
@@ -136,6 +142,8 @@ pub struct Setup {
     pub static_fields: Vec<String>,
     /// Mass of the body (kg), the scale of the fragment-mass histogram.
     pub body_mass: f64,
+    /// The run forms fragments (`[fracture]`): the blueprint gets the debris views.
+    pub fracture: bool,
     /// Names of the series under `metrics/energy/*` (blueprint and `SeriesLines` styling).
     pub energy_series: Vec<String>,
 }
@@ -155,7 +163,7 @@ pub struct Frame {
     /// Scalar samples since the previous frame.
     pub history: History,
     /// The fragments (none: not tracked).
-    pub fragments: Vec<FragmentMark>,
+    pub fragments: Vec<crate::fracture::Fragment>,
     /// Events since the previous frame: (simulated time, text).
     pub events: Vec<(f64, String)>,
     /// The FE surface, when it changed since the setup or the last frame that carried one.
@@ -163,19 +171,10 @@ pub struct Frame {
     /// The outline of each rigid projectile where it is now, as line strips, drawn under
     /// `world/rigid/projectile_{k}`.
     pub projectiles: Vec<Vec<Vec<[f32; 3]>>>,
-}
-
-/// A fragment as drawn.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct FragmentMark {
-    /// Its id (the fragment field's value at its points).
-    pub id: u32,
-    /// Centroid.
-    pub centroid: [f32; 3],
-    /// Mass (kg).
-    pub mass: f64,
-    /// Number of points.
-    pub points: u32,
+    /// Whether each element is alive, when that changed since the last frame that carried it
+    /// (none before any element died). Not recorded: the exports ([`crate::export`]) draw the
+    /// living elements from it.
+    pub elements_alive: Option<Vec<bool>>,
 }
 
 /// Scalar time series sampled every few steps, sent batched with each frame.

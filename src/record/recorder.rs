@@ -17,7 +17,7 @@ use rerun::{
     ViewCoordinates,
 };
 
-use super::blueprint::build_blueprint;
+use super::blueprint::{blueprint_messages, build_blueprint, Eye};
 use super::colors::{category_color, variant_archetype_name, ColorRange, PALETTE};
 use super::*;
 
@@ -76,6 +76,8 @@ pub(super) struct Recorder {
     static_fields: BTreeSet<String>,
     frames: usize,
     body_mass: f64,
+    /// Running range of the debris speeds (m/s), from 0.
+    debris_speed: ColorRange,
 }
 
 /// One colour field: its running range and, except for the default, its variant archetype.
@@ -119,11 +121,12 @@ impl Recorder {
                 categorical: setup.categorical_fields.contains(field),
             });
         }
-        let blueprint = build_blueprint(&colorings);
+        let blueprint = build_blueprint(&colorings, setup.fracture);
+        let eye = Eye::framing(setup.bounds[0], setup.bounds[1]);
+        let (blueprint, activation) = blueprint_messages(&blueprint, &app_id, eye, &path)?;
 
-        let builder = RecordingStreamBuilder::new(app_id)
-            .recording_name(setup.scenario_name.clone())
-            .with_blueprint(blueprint);
+        let builder =
+            RecordingStreamBuilder::new(app_id).recording_name(setup.scenario_name.clone());
         let live = matches!(sink, Sink::FileAndLive(_));
         let viewer = if live {
             Some(connect_viewer(&path)?)
@@ -143,6 +146,7 @@ impl Recorder {
             source: Box::new(source),
         })?;
         rec.set_log_time_enabled(false);
+        rec.send_blueprint(blueprint, activation);
 
         let mut recorder = Self {
             rec,
@@ -162,6 +166,7 @@ impl Recorder {
             static_fields: setup.static_fields.iter().cloned().collect(),
             frames: 0,
             body_mass: setup.body_mass,
+            debris_speed: ColorRange::default(),
         };
         recorder.log_setup(setup)?;
         Ok(recorder)
@@ -528,32 +533,59 @@ impl Recorder {
         Ok(())
     }
 
-    /// Logs the fragments: centroids, the count and the mass histogram.
-    fn log_fragments(&self, fragments: &[FragmentMark]) -> Result<(), RecordError> {
-        let density_scale = self.body_mass.max(f64::MIN_POSITIVE);
-        let colors = fragments.iter().map(|f| {
-            let [r, g, b] = category_color(f.id as f32);
-            Rgba32::from_rgb(r, g, b)
-        });
-        let centroids = Points3D::new(fragments.iter().map(|f| f.centroid))
-            .with_colors(colors)
-            .with_labels(fragments.iter().map(|f| {
-                // Single-point debris unlabelled: there may be thousands.
+    /// Logs the fragments: the debris (every fragment but the heaviest, the body) at its
+    /// centroid, sized by its mass (in screen points, so that a one-point fragment stays in
+    /// sight at any zoom; the area grows as m^⅔, like a sphere's) and coloured by its speed over
+    /// the running range of debris speeds from 0; the debris series (count, mass, kinetic
+    /// energy); the fragment count and the mass histogram.
+    fn log_fragments(
+        &mut self,
+        fragments: &[crate::fracture::Fragment],
+    ) -> Result<(), RecordError> {
+        let body = fragments
+            .iter()
+            .max_by(|a, b| a.mass.total_cmp(&b.mass).then(b.id.cmp(&a.id)))
+            .map(|f| f.id);
+        let debris: Vec<_> = fragments.iter().filter(|f| Some(f.id) != body).collect();
+        let speeds: Vec<f32> = debris.iter().map(|f| f.velocity.norm() as f32).collect();
+        self.debris_speed.extend(&[0.0]);
+        self.debris_speed.extend(&speeds);
+        let body_mass = self.body_mass.max(f64::MIN_POSITIVE);
+        let centroids = Points3D::new(debris.iter().map(|f| crate::frame::to_f32(&f.centroid)))
+            .with_colors(self.debris_speed.colors(&speeds))
+            .with_radii(debris.iter().map(|f| {
+                rerun::components::Radius::new_ui_points(
+                    (2.5 + 25.0 * (f.mass / body_mass).cbrt()) as f32,
+                )
+            }))
+            .with_labels(debris.iter().zip(&speeds).map(|(f, v)| {
+                // Single points unlabelled: there may be thousands.
                 if f.points > 1 {
-                    format!("fragment {}: {:.3e} kg, {} points", f.id, f.mass, f.points)
+                    format!(
+                        "fragment {}: {:.3e} kg, {} points, {v:.0} m/s",
+                        f.id, f.mass, f.points
+                    )
                 } else {
                     String::new()
                 }
-            }))
-            .with_radii(fragments.iter().map(|f| {
-                // Grows with the cube root of the mass fraction, so volume reads as mass.
-                rerun::components::Radius::new_ui_points(
-                    (2.0 + 10.0 * (f.mass / density_scale).cbrt()) as f32,
-                )
             }));
         self.rec
-            .log(FRAGMENTS_PATH, &centroids)
-            .map_err(self.log_err(FRAGMENTS_PATH))?;
+            .log(DEBRIS_PATH, &centroids)
+            .map_err(self.log_err(DEBRIS_PATH))?;
+        let series = [
+            ("count", debris.len() as f64),
+            ("mass", debris.iter().map(|f| f.mass).sum()),
+            (
+                "kinetic_energy",
+                debris.iter().map(|f| f.kinetic_energy).sum(),
+            ),
+        ];
+        for (name, value) in series {
+            let entity = format!("{DEBRIS_SERIES_PATH}/{name}");
+            self.rec
+                .log(entity.as_str(), &Scalars::single(value))
+                .map_err(self.log_err(&entity))?;
+        }
         self.rec
             .log(
                 FRAGMENT_COUNT_PATH,

@@ -6,6 +6,8 @@ use std::time::{Duration, Instant};
 use super::colors::*;
 use super::recorder::*;
 use super::*;
+use crate::fracture::Fragment;
+use crate::Vec3;
 
 const N: usize = 100;
 
@@ -25,6 +27,7 @@ fn setup() -> Setup {
             ("nodes".to_owned(), N.to_string()),
         ],
         surface_triangles: vec![[0, 1, 2], [2, 3, 0], [97, 98, 99]],
+        bounds: [[0.0, -1.0, 0.0], [10.0, 1.0, 1.0]],
         point_radii: vec![0.01; N],
         material_ids: (0..N).map(|i| u16::from(i >= N / 2)).collect(),
         material_names: vec!["steel".to_owned(), "aluminium".to_owned()],
@@ -41,6 +44,7 @@ fn setup() -> Setup {
         categorical_fields: vec!["fragment".to_owned()],
         static_fields: Vec::new(),
         body_mass: 2.0,
+        fracture: true,
         energy_series: vec!["kinetic".to_owned(), "internal".to_owned()],
     }
 }
@@ -82,16 +86,19 @@ fn frame(k: usize) -> Frame {
             ],
         },
         fragments: (0..=k)
-            .map(|id| FragmentMark {
-                id: id as u32,
-                centroid: [id as f32, 0.0, 0.0],
-                mass: 2.0 / (k + 1) as f64,
+            .map(|id| Fragment {
+                id,
                 points: 1,
+                mass: 2.0 / (k + 1) as f64,
+                centroid: Vec3::new(id as f64, 0.0, 0.0),
+                velocity: Vec3::new(0.0, 0.0, id as f64),
+                kinetic_energy: (id * id) as f64 / (k + 1) as f64,
             })
             .collect(),
         events: vec![(k as f64 * 5e-7, format!("event {k}"))],
         surface_triangles: (k == 1).then(|| vec![[0, 1, 2]]),
         projectiles: vec![vec![vec![[0.0, 0.0, t], [0.0, 0.0, t + 1.0]]]],
+        elements_alive: None,
     }
 }
 
@@ -105,7 +112,10 @@ fn check_readback(path: &Path, frames: &[Frame]) {
         "/metrics/energy/kinetic",
         "/metrics/energy/internal",
         "/metrics/dt",
-        "/world/fragments",
+        "/world/debris",
+        "/metrics/debris/count",
+        "/metrics/debris/mass",
+        "/metrics/debris/kinetic_energy",
         "/metrics/fragments/count",
         "/metrics/fragments/mass_histogram",
         "/events",
@@ -140,6 +150,23 @@ fn check_readback(path: &Path, frames: &[Frame]) {
         .map(|f| (f.step as i64, f.fragments.len() as f64))
         .collect();
     assert_eq!(read.scalars["/metrics/fragments/count"], counts);
+    // The debris: every fragment but the heaviest (equal masses here: the smallest id is the
+    // body).
+    let series = |value: fn(&Fragment) -> f64| -> Vec<(i64, f64)> {
+        frames
+            .iter()
+            .map(|f| {
+                let debris = f.fragments.iter().filter(|g| g.id != 0);
+                (f.step as i64, debris.map(value).sum())
+            })
+            .collect()
+    };
+    assert_eq!(read.scalars["/metrics/debris/count"], series(|_| 1.0));
+    assert_eq!(read.scalars["/metrics/debris/mass"], series(|g| g.mass));
+    assert_eq!(
+        read.scalars["/metrics/debris/kinetic_energy"],
+        series(|g| g.kinetic_energy)
+    );
     let events: Vec<(i64, String)> = frames
         .iter()
         .flat_map(|f| f.events.iter().map(|(_, t)| (f.step as i64, t.clone())))

@@ -346,6 +346,7 @@ pub fn record_to(loaded: &Loaded, path: &std::path::Path) -> RunSummary {
         output: path.to_path_buf(),
         live: false,
         progress: false,
+        vtu: None,
     };
     kcview::run::run_scenario(
         loaded,
