@@ -184,9 +184,29 @@ fn bad_decks_are_refused_with_file_line_and_reason() {
             "deck.k:26: element 1 has no card of nodes N1…N8",
         ),
     ];
+    // From the command line: a scenario on each bad deck is refused by `kcview check` with
+    // exit code 2 and the same message, naming the deck's path and line.
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = std::fs::read_to_string(data("brick-from-deck.toml"))
+        .unwrap()
+        .replace("path = \"one-brick.k\"", "path = \"deck.k\"");
+    let scenario_path = dir.path().join("brick.toml");
+    std::fs::write(&scenario_path, scenario).unwrap();
     for (text, expected) in cases {
         let e = read(&text).expect_err(expected).to_string();
         assert!(e.starts_with(expected), "{e}\n  expected: {expected}");
+        std::fs::write(dir.path().join("deck.k"), &text).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_kcview"))
+            .arg("check")
+            .arg(&scenario_path)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{expected}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        let deck = dir.path().join("deck.k").display().to_string();
+        let expected = expected.replace("deck.k", &deck);
+        assert!(stderr.contains(&expected), "{stderr}\n  expected: {expected}");
     }
 }
 
