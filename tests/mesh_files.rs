@@ -206,7 +206,10 @@ fn bad_decks_are_refused_with_file_line_and_reason() {
         assert!(!stderr.contains("panicked"), "{stderr}");
         let deck = dir.path().join("deck.k").display().to_string();
         let expected = expected.replace("deck.k", &deck);
-        assert!(stderr.contains(&expected), "{stderr}\n  expected: {expected}");
+        assert!(
+            stderr.contains(&expected),
+            "{stderr}\n  expected: {expected}"
+        );
     }
 }
 
