@@ -90,6 +90,66 @@ pub struct Stencils {
     pub by_node_entries: Vec<u32>,
 }
 
+/// A transposed index over some rows of a [`Stencils`]: node J's entries are
+/// `offsets[J]..offsets[J + 1]`, each naming its row and its entry in the stencils, rows in
+/// increasing order.
+#[derive(Clone, Debug, Default)]
+pub struct Transposed {
+    /// Node J's entries are `offsets[J]..offsets[J + 1]`.
+    pub offsets: Vec<usize>,
+    /// The row of each entry.
+    pub rows: Vec<u32>,
+    /// The entry's index into the stencils' `nodes` / `weights`.
+    pub entries: Vec<u32>,
+}
+
+impl Transposed {
+    /// The index of the rows `keep` selects of the CSR rows (`offsets`, `nodes`).
+    fn of_rows(
+        offsets: &[usize],
+        nodes: &[u32],
+        node_count: usize,
+        keep: impl Fn(usize) -> bool,
+    ) -> Transposed {
+        let kept: Vec<usize> = (0..offsets.len() - 1).filter(|&r| keep(r)).collect();
+        let mut counts = vec![0usize; node_count + 1];
+        for &r in &kept {
+            for &j in &nodes[offsets[r]..offsets[r + 1]] {
+                counts[j as usize + 1] += 1;
+            }
+        }
+        for j in 0..node_count {
+            counts[j + 1] += counts[j];
+        }
+        let total = counts[node_count];
+        let index_offsets = counts.clone();
+        let mut fill = counts;
+        let mut rows = vec![0u32; total];
+        let mut entries = vec![0u32; total];
+        for r in kept {
+            for e in offsets[r]..offsets[r + 1] {
+                let j = nodes[e] as usize;
+                rows[fill[j]] = r as u32;
+                entries[fill[j]] = e as u32;
+                fill[j] += 1;
+            }
+        }
+        Transposed {
+            offsets: index_offsets,
+            rows,
+            entries,
+        }
+    }
+
+    /// Memory held by the arrays (bytes).
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of_val;
+        size_of_val(&self.offsets[..])
+            + size_of_val(&self.rows[..])
+            + size_of_val(&self.entries[..])
+    }
+}
+
 impl Stencils {
     /// Builds the CSR arrays from rows of `(node, weight)` pairs, for `node_count` nodes.
     pub fn from_rows(rows: &[Vec<(usize, Vec3)>], node_count: usize) -> Stencils {
@@ -160,33 +220,35 @@ impl Stencils {
         weights: Vec<Vec3>,
         node_count: usize,
     ) -> Stencils {
-        let mut counts = vec![0usize; node_count + 1];
-        for &j in &nodes {
-            counts[j as usize + 1] += 1;
-        }
-        for j in 0..node_count {
-            counts[j + 1] += counts[j];
-        }
-        let by_node_offsets = counts.clone();
-        let mut fill = counts;
-        let mut by_node_rows = vec![0u32; nodes.len()];
-        let mut by_node_entries = vec![0u32; nodes.len()];
-        for r in 0..offsets.len() - 1 {
-            for e in offsets[r]..offsets[r + 1] {
-                let j = nodes[e] as usize;
-                by_node_rows[fill[j]] = r as u32;
-                by_node_entries[fill[j]] = e as u32;
-                fill[j] += 1;
-            }
-        }
+        let index = Transposed::of_rows(&offsets, &nodes, node_count, |_| true);
         Stencils {
             offsets,
             nodes,
             weights,
-            by_node_offsets,
-            by_node_rows,
-            by_node_entries,
+            by_node_offsets: index.offsets,
+            by_node_rows: index.rows,
+            by_node_entries: index.entries,
         }
+    }
+
+    /// The transposed index of the rows `keep` selects.
+    pub fn transposed_where(&self, node_count: usize, keep: impl Fn(usize) -> bool) -> Transposed {
+        Transposed::of_rows(&self.offsets, &self.nodes, node_count, keep)
+    }
+
+    /// Σ_r T_r g_rJ over the rows r of `index` whose stencil holds node J.
+    #[inline]
+    pub fn gather_indexed(
+        &self,
+        index: &Transposed,
+        node: usize,
+        t: impl Fn(usize) -> crate::Mat3,
+    ) -> Vec3 {
+        let mut f = Vec3::zeros();
+        for k in index.offsets[node]..index.offsets[node + 1] {
+            f += t(index.rows[k] as usize) * self.weights[index.entries[k] as usize];
+        }
+        f
     }
 
     /// Memory held by the arrays (bytes).
@@ -356,6 +418,16 @@ pub struct NodalIntegration {
     pub point_images: Option<ImageStencils>,
     /// The sub-cell stencils' entries on mirror images, likewise.
     pub subcell_images: Option<ImageStencils>,
+    /// Whether point I's row is the volume-weighted mean of its living sub-cells' rows,
+    /// g_IJ = Σₖ (Vₖ / V_I) g^k_J (to round-off; without mirror-image entries): true of every
+    /// point integrated over its octants, FE, RK or coupled, since the octants partition its
+    /// domain; false for re-based points (stress points) and free ones. Such a point's F is
+    /// Σₖ (Vₖ / V_I) Fₖ, and its force tensor goes to the nodes through its sub-cells'
+    /// stencils ([`crate::solver`]), so its own row is neither applied nor gathered.
+    pub mean_rows: Vec<bool>,
+    /// The transposed index of the point rows that are not such means: the ones the force
+    /// gather visits.
+    pub point_gather: Transposed,
 }
 
 /// An element whose reference Jacobian is not positive everywhere.
@@ -418,7 +490,7 @@ impl NodalIntegration {
             point_rows.push(row);
             subcell_offsets.push(subcell_rows.len());
         }
-        Ok(NodalIntegration {
+        let mut ni = NodalIntegration {
             volume,
             points: Stencils::from_rows(&point_rows, n),
             subcells: Stencils::from_rows(&subcell_rows, n),
@@ -427,7 +499,68 @@ impl NodalIntegration {
             subcell_owner,
             point_images: None,
             subcell_images: None,
-        })
+            mean_rows: Vec::new(),
+            point_gather: Transposed::default(),
+        };
+        ni.refresh_mean_rows(0..n);
+        Ok(ni)
+    }
+
+    /// Finds which of the points `changed` have a row that is the mean of their sub-cells'
+    /// rows ([`Self::mean_rows`]), and indexes the points that do not for the gather. Call it
+    /// with the points whose rows or volumes changed.
+    pub fn refresh_mean_rows(&mut self, changed: impl IntoIterator<Item = usize>) {
+        let n = self.volume.len();
+        self.mean_rows.resize(n, false);
+        for i in changed {
+            self.mean_rows[i] = self.is_mean_row(i);
+        }
+        let mean_rows = &self.mean_rows;
+        self.point_gather = self.points.transposed_where(n, |i| !mean_rows[i]);
+    }
+
+    /// Whether point i's row is the volume-weighted mean of its living sub-cells' rows.
+    fn is_mean_row(&self, i: usize) -> bool {
+        let no_images = |images: &Option<ImageStencils>, row: usize| {
+            images
+                .as_ref()
+                .is_none_or(|s| s.stencils.offsets[row] == s.stencils.offsets[row + 1])
+        };
+        let volume = self.volume[i];
+        let cells = self.subcell_offsets[i]..self.subcell_offsets[i + 1];
+        if volume == 0.0
+            || !no_images(&self.point_images, i)
+            || cells.clone().any(|k| !no_images(&self.subcell_images, k))
+        {
+            return false;
+        }
+        let mut mean: Vec<(usize, Vec3)> = Vec::with_capacity(27);
+        for k in cells {
+            let w = self.subcell_volume[k] / volume;
+            if w == 0.0 {
+                continue;
+            }
+            for (j, g) in self.subcells.row(k) {
+                match mean.iter_mut().find(|(m, _)| *m == j) {
+                    Some(entry) => entry.1 += w * g,
+                    None => mean.push((j, w * g)),
+                }
+            }
+        }
+        let row: Vec<(usize, Vec3)> = self.points.row(i).collect();
+        let scale = row.iter().map(|(_, g)| g.norm()).fold(0.0, f64::max);
+        let matches = |j: usize, g: Vec3| {
+            let own = row
+                .iter()
+                .find(|(r, _)| *r == j)
+                .map_or(Vec3::zeros(), |e| e.1);
+            (own - g).norm() <= 1e-12 * scale
+        };
+        scale > 0.0
+            && mean.iter().all(|&(j, g)| matches(j, g))
+            && row
+                .iter()
+                .all(|&(j, _)| mean.iter().any(|(m, _)| *m == j) || matches(j, Vec3::zeros()))
     }
 }
 
@@ -443,6 +576,8 @@ impl NodalIntegration {
             + size_of_val(&self.subcell_owner[..])
             + self.point_images.as_ref().map_or(0, ImageStencils::bytes)
             + self.subcell_images.as_ref().map_or(0, ImageStencils::bytes)
+            + size_of_val(&self.mean_rows[..])
+            + self.point_gather.bytes()
     }
 }
 
@@ -464,5 +599,8 @@ mod tests {
         for k in 0..ni.subcells.rows() {
             assert!((ni.subcells.gradient(k, &x) - a).norm() < 1e-12);
         }
+        // Every FE point's row is the mean of its octants' rows, so the gather visits none.
+        assert!(ni.mean_rows.iter().all(|&m| m));
+        assert!(ni.point_gather.rows.is_empty());
     }
 }

@@ -277,3 +277,44 @@ fn coupled_block_has_six_zero_modes_and_no_spurious_ones() {
         println!("{label}: ω/ω_ref {ratios:.3?}");
     }
 }
+
+/// A point whose row is the volume-weighted mean of its octants' rows takes its F from the
+/// octants and sends its force tensor through their stencils (kcview's force loop); that is
+/// the same discrete operator as applying and gathering its own row. Measured on a free block
+/// with a random velocity field, one step each way: the velocities agree to round-off
+/// (1e-12 of the largest).
+#[test]
+fn the_point_row_through_its_octants_is_the_same_operator() {
+    let loaded = kcview::scenario::load(
+        "elastic-bar",
+        &["mesh.divisions=[3,3,6]".into(), "end_time=1e-6".into()],
+    )
+    .unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let mut noise = Noise::new(3);
+    for v in state.motion.v.iter_mut() {
+        *v = Vec3::new(noise.next(), noise.next(), noise.next()) * 50.0;
+    }
+    let mut own_rows = model.clone();
+    let ni = &mut own_rows.integration;
+    assert!(
+        ni.mean_rows.iter().all(|&m| m),
+        "every FE point is a mean of its octants"
+    );
+    ni.mean_rows.iter_mut().for_each(|m| *m = false);
+    ni.point_gather = ni.points.transposed_where(ni.volume.len(), |_| true);
+    let mut again = state.clone();
+    for _ in 0..3 {
+        kcview::solver::step(&model, &mut state).unwrap();
+        kcview::solver::step(&own_rows, &mut again).unwrap();
+    }
+    let scale = state.motion.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let worst = state
+        .motion
+        .v
+        .iter()
+        .zip(&again.motion.v)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-12 * scale, "{worst:e} of {scale:e}");
+}

@@ -154,7 +154,23 @@ impl PointUpdate<'_> {
         }
         let material = self.model.material_of(i);
         let failed = self.failed.is_some_and(|f| f[i]);
-        let (mut f, mut f_dot) = self.ni.points.gradients(i, self.x, self.v);
+        // The sub-cells' (Fₖ, Ḟₖ), once: the stabilization's, and a mean row's F.
+        let mut on_stack = [(Mat3::zeros(), Mat3::zeros()); 8];
+        let mut on_heap = Vec::new();
+        let cells = subcell_tensor.len();
+        let subcell_grads = if cells <= on_stack.len() {
+            &mut on_stack[..cells]
+        } else {
+            on_heap.resize(cells, (Mat3::zeros(), Mat3::zeros()));
+            &mut on_heap[..]
+        };
+        self.subcell_gradients(i, subcell_grads);
+        let mean_row = self.ni.mean_rows[i];
+        let (mut f, mut f_dot) = if mean_row {
+            self.mean_of_subcells(i, subcell_grads)
+        } else {
+            self.ni.points.gradients(i, self.x, self.v)
+        };
         if let Some(images) = &self.ni.point_images {
             let symmetry = &self.model.symmetry;
             images.add_gradients(i, (self.x, self.v), symmetry, (&mut f, &mut f_dot));
@@ -204,8 +220,8 @@ impl PointUpdate<'_> {
             failed,
             det,
             step,
-            subcell_tensor,
-            subcell_stress,
+            subcell_grads,
+            (subcell_tensor, subcell_stress),
             &mut increments.stabilization,
             work,
         ) else {
@@ -222,6 +238,53 @@ impl PointUpdate<'_> {
         }
         let sigma_total = *sigma - Mat3::identity() * q;
         work.tensor = det * (volume * sigma_total - subcell_sum) * f_inv.transpose();
+        if mean_row {
+            // g_IJ = Σₖ (Vₖ / V) g^k_J: the point's tensor goes through its sub-cells'
+            // stencils, and the gather skips its own row.
+            let range = self.ni.subcell_offsets[i]..self.ni.subcell_offsets[i + 1];
+            for (slot, k) in range.enumerate() {
+                let share = self.ni.subcell_volume[k] / volume;
+                if share != 0.0 {
+                    subcell_tensor[slot] += share * work.tensor;
+                }
+            }
+        }
+    }
+
+    /// The sub-cells' deformation gradients and their rates at point i, with their mirror
+    /// images; zero for a dead element's octant.
+    fn subcell_gradients(&self, i: usize, grads: &mut [(Mat3, Mat3)]) {
+        let ni = self.ni;
+        let range = ni.subcell_offsets[i]..ni.subcell_offsets[i + 1];
+        for (slot, k) in range.enumerate() {
+            if ni.subcell_volume[k] == 0.0 {
+                grads[slot] = (Mat3::zeros(), Mat3::zeros());
+                continue;
+            }
+            let (mut fk, mut fk_dot) = ni.subcells.gradients(k, self.x, self.v);
+            if let Some(images) = &ni.subcell_images {
+                let symmetry = &self.model.symmetry;
+                images.add_gradients(k, (self.x, self.v), symmetry, (&mut fk, &mut fk_dot));
+            }
+            grads[slot] = (fk, fk_dot);
+        }
+    }
+
+    /// F and Ḟ of a point whose row is the mean of its sub-cells' rows
+    /// ([`NodalIntegration::mean_rows`]): Σₖ (Vₖ / V) (Fₖ, Ḟₖ).
+    fn mean_of_subcells(&self, i: usize, grads: &[(Mat3, Mat3)]) -> (Mat3, Mat3) {
+        let ni = self.ni;
+        let volume = ni.volume[i];
+        let range = ni.subcell_offsets[i]..ni.subcell_offsets[i + 1];
+        let (mut f, mut f_dot) = (Mat3::zeros(), Mat3::zeros());
+        for (k, (fk, fk_dot)) in range.zip(grads) {
+            let share = ni.subcell_volume[k] / volume;
+            if share != 0.0 {
+                f += share * fk;
+                f_dot += share * fk_dot;
+            }
+        }
+        (f, f_dot)
     }
 
     /// The material's stress update over the step at point i and its bulk viscosity: returns
@@ -303,8 +366,8 @@ impl PointUpdate<'_> {
         failed: bool,
         det: f64,
         step: Option<SubcellStep>,
-        subcell_tensor: &mut [Mat3],
-        subcell_stress: &mut [Mat3],
+        subcell_grads: &[(Mat3, Mat3)],
+        (subcell_tensor, subcell_stress): (&mut [Mat3], &mut [Mat3]),
         work_increment: &mut f64,
         work: &mut PointWork,
     ) -> Option<Mat3> {
@@ -329,11 +392,7 @@ impl PointUpdate<'_> {
                 subcell_stress[slot] = Mat3::zeros();
                 continue;
             }
-            let (mut fk, mut fk_dot) = ni.subcells.gradients(k, self.x, self.v);
-            if let Some(images) = &ni.subcell_images {
-                let symmetry = &self.model.symmetry;
-                images.add_gradients(k, (self.x, self.v), symmetry, (&mut fk, &mut fk_dot));
-            }
+            let (fk, fk_dot) = subcell_grads[slot];
             let det_k = fk.determinant();
             let (true, Some(fk_inv)) = (is_positive(det_k), fk.try_inverse()) else {
                 work.inverted = Some((sub_cell, det_k));
@@ -463,7 +522,9 @@ fn gather_forces(model: &Model, state: &mut State) -> Result<(), Failure> {
     let work = &state.points.work;
     let subcell_tensor = &state.points.subcell_tensor;
     let internal = |j: usize| {
-        let mut f = ni.points.gather(j, |row| work[row].tensor)
+        let mut f = ni
+            .points
+            .gather_indexed(&ni.point_gather, j, |row| work[row].tensor)
             + ni.subcells.gather(j, |row| subcell_tensor[row]);
         if let Some(points) = &ni.point_images {
             f += points.gather(j, |row| work[row].tensor);

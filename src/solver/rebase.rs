@@ -211,6 +211,7 @@ pub(super) fn rebase(
             n,
         );
     }
+    ni.refresh_mean_rows(points.iter().copied());
     let bases = stencils.bases.get_or_insert_with(|| vec![None; n]);
     for r in &rebuilt {
         let (i, f) = (r.point, work[r.point].def_grad);

@@ -160,6 +160,7 @@ impl LiveStencils {
                 n,
             );
         }
+        ni.refresh_mean_rows(points.iter().copied());
         if self.rk.is_none() && nodes.iter().all(|&k| coupling[k] == 0.0) {
             return Ok(());
         }
