@@ -433,6 +433,12 @@ fn the_accuracy_study_writes_its_table_and_chart() {
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("length") && out.contains("radius"), "{out}");
+    // Two microseconds of a coarse rod are nowhere near OpenRadioss's answer.
+    assert!(
+        out.contains("time to solution, at OpenRadioss's accuracy")
+            && out.contains("fe      not reached by any resolution of the sweep"),
+        "{out}"
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     assert!(lines
@@ -442,6 +448,7 @@ fn the_accuracy_study_writes_its_table_and_chart() {
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 4, "{text}");
     assert!(rows[0].starts_with("fe,2,20,") && rows[3].starts_with("coupled,3,30,"));
+    assert!(rows.iter().all(|r| r.ends_with(",false")), "{text}");
     let png = std::fs::read(csv.with_extension("png")).unwrap();
     assert_eq!(&png[..4], b"\x89PNG");
     let (code, _, err) = kcview(&["study", "accuracy", "--resolutions", "1"]);

@@ -802,6 +802,30 @@ fn accuracy(
         }
     }
     bar.finish_and_clear();
+    let (length, radius) = study::OPENRADIOSS_TAYLOR;
+    println!(
+        "  time to solution, at OpenRadioss's accuracy (length {:.2} mm, {:+.2} %; footprint {:.2} mm, {:+.2} %; 15.8 s on 2 threads):",
+        length * 1e3,
+        100.0 * (length / study::PUBLISHED_LENGTH - 1.0),
+        radius * 1e3,
+        100.0 * (radius / study::PUBLISHED_RADIUS - 1.0)
+    );
+    for (method, run) in study::time_to_solution(&runs) {
+        match run {
+            Some(r) => println!(
+                "    {:<7} {:.1} s at {} × {} ({} points)",
+                method.name(),
+                r.seconds,
+                r.resolution,
+                10 * r.resolution,
+                r.points
+            ),
+            None => println!(
+                "    {:<7} not reached by any resolution of the sweep",
+                method.name()
+            ),
+        }
+    }
     study::write(csv, &study::taylor_csv(&runs))?;
     study::taylor_chart(&png, &runs)?;
     println!("  wrote {} and {}", csv.display(), png.display());

@@ -25,6 +25,41 @@ pub const PUBLISHED_LENGTH: f64 = 21.4e-3;
 pub const PUBLISHED_RADIUS: f64 = 7.0e-3;
 /// The effective plastic strain at which a coupled Taylor run converts to RK.
 pub const COUPLED_TRIGGER: f64 = 0.5;
+/// OpenRadioss's answer to the same rod, the reference accuracy of the time to solution: its
+/// final length and footprint radius (m) with 6,480 one-point bricks (Isolid 24), 15.8 s on
+/// two threads, run on a machine of the kind kcview is measured on (2026-12).
+pub const OPENRADIOSS_TAYLOR: (f64, f64) = (21.37e-3, 6.62e-3);
+
+/// The time to solution of each method in `runs` (in the order they first appear): its
+/// completed run with the fewest points whose final-length and footprint errors are both no
+/// larger than [`OPENRADIOSS_TAYLOR`]'s (−0.14 % and −5.4 %), or none when no run of the
+/// sweep is that accurate.
+pub fn time_to_solution(runs: &[TaylorRun]) -> Vec<(Method, Option<&TaylorRun>)> {
+    let (length, radius) = OPENRADIOSS_TAYLOR;
+    let length_bound = (length / PUBLISHED_LENGTH - 1.0).abs();
+    let radius_bound = (radius / PUBLISHED_RADIUS - 1.0).abs();
+    let mut methods: Vec<Method> = Vec::new();
+    for r in runs {
+        if !methods.contains(&r.method) {
+            methods.push(r.method);
+        }
+    }
+    methods
+        .into_iter()
+        .map(|m| {
+            let best = runs
+                .iter()
+                .filter(|r| {
+                    r.method == m
+                        && r.outcome == Outcome::Completed
+                        && r.length_error().abs() <= length_bound
+                        && r.radius_error().abs() <= radius_bound
+                })
+                .min_by_key(|r| r.points);
+            (m, best)
+        })
+        .collect()
+}
 
 /// One Taylor-bar run of the speed–accuracy study.
 #[derive(Clone, Debug)]
@@ -159,14 +194,19 @@ pub fn footprint(model: &crate::solver::Model, state: &crate::solver::State) -> 
     (largest, if weight > 0.0 { sum / weight } else { 0.0 })
 }
 
-/// The study's table: one row per run.
+/// The study's table: one row per run; `time_to_solution` marks the run that is its method's
+/// time to solution ([`time_to_solution`]).
 pub fn taylor_csv(runs: &[TaylorRun]) -> String {
+    let chosen: Vec<&TaylorRun> = time_to_solution(runs)
+        .into_iter()
+        .filter_map(|(_, r)| r)
+        .collect();
     let mut out = String::from(
-        "method,radial_divisions,axial_divisions,points,steps,wall_seconds,final_length_mm,length_error_percent,footprint_radius_mm,radius_error_percent,rim_mean_radius_mm,rim_radius_error_percent,energy_balance_error,rk_fraction,status\n",
+        "method,radial_divisions,axial_divisions,points,steps,wall_seconds,final_length_mm,length_error_percent,footprint_radius_mm,radius_error_percent,rim_mean_radius_mm,rim_radius_error_percent,energy_balance_error,rk_fraction,status,time_to_solution\n",
     );
     for r in runs {
         out += &format!(
-            "{},{},{},{},{},{:.3},{:.4},{:.3},{:.4},{:.3},{:.4},{:.3},{:.3e},{:.4},\"{}\"\n",
+            "{},{},{},{},{},{:.3},{:.4},{:.3},{:.4},{:.3},{:.4},{:.3},{:.3e},{:.4},\"{}\",{}\n",
             r.method.name(),
             r.resolution,
             10 * r.resolution,
@@ -182,6 +222,7 @@ pub fn taylor_csv(runs: &[TaylorRun]) -> String {
             r.energy_error,
             r.rk_fraction,
             outcome_text(&r.outcome).replace('"', "'"),
+            chosen.iter().any(|c| std::ptr::eq(*c, r)),
         );
     }
     out
@@ -230,4 +271,52 @@ pub fn taylor_chart(path: &Path, runs: &[TaylorRun]) -> Result<(), ChartError> {
         1400,
         560,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(method: Method, resolution: usize, length_mm: f64, radius_mm: f64) -> TaylorRun {
+        TaylorRun {
+            method,
+            resolution,
+            points: resolution * resolution * 100,
+            steps: 0,
+            seconds: resolution as f64,
+            length: length_mm * 1e-3,
+            radius: radius_mm * 1e-3,
+            rim_radius: radius_mm * 1e-3,
+            energy_error: 0.0,
+            rk_fraction: 0.0,
+            outcome: Outcome::Completed,
+        }
+    }
+
+    /// The time to solution is the smallest run within both of OpenRadioss's errors
+    /// (−0.14 % in length, −5.43 % in footprint radius), on either side of the published
+    /// values; a method none of whose runs is that accurate has none.
+    #[test]
+    fn the_time_to_solution_is_the_smallest_run_as_accurate_as_openradioss() {
+        let runs = [
+            run(Method::Fe, 4, 21.44, 6.70),
+            run(Method::Fe, 6, 21.37, 6.63),
+            run(Method::Fe, 8, 21.41, 6.99),
+            run(Method::Rk, 4, 21.40, 6.60),
+            run(Method::Rk, 6, 21.50, 7.00),
+        ];
+        let chosen = time_to_solution(&runs);
+        assert_eq!(chosen.len(), 2);
+        assert_eq!(chosen[0].0, Method::Fe);
+        assert_eq!(chosen[0].1.map(|r| r.resolution), Some(6));
+        assert_eq!(chosen[1].0, Method::Rk);
+        assert!(chosen[1].1.is_none());
+        let csv = taylor_csv(&runs);
+        let marked: Vec<&str> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.rsplit(',').next().unwrap())
+            .collect();
+        assert_eq!(marked, ["false", "true", "false", "false", "false"]);
+    }
 }
