@@ -16,6 +16,18 @@ use mshio::mshfile::ElementType;
 
 use crate::keyword::{error, FileMesh, MeshFileError, Reader};
 
+/// Names the block of a Gmsh section (mshio keeps no line numbers) in an error's reason.
+fn in_block(section: &'static str, dim: i32, tag: i32) -> impl Fn(MeshFileError) -> MeshFileError {
+    move |mut e| {
+        let entity = ["point", "curve", "surface", "volume"]
+            .get(dim as usize)
+            .copied()
+            .unwrap_or("entity");
+        e.reason = format!("{} (in the {section} block of {entity} {tag})", e.reason);
+        e
+    }
+}
+
 /// Reads the Gmsh file at `path` with every coordinate multiplied by `scale`.
 pub fn read(path: &Path, scale: f64) -> Result<FileMesh, MeshFileError> {
     let bytes = std::fs::read(path).map_err(|e| error(path, 0, format!("cannot read: {e}")))?;
@@ -55,7 +67,9 @@ pub fn parse(bytes: &[u8], path: &Path, scale: f64) -> Result<FileMesh, MeshFile
         next += block.nodes.len() as u64;
         for (tag, k) in tags {
             let n = &block.nodes[k];
-            reader.add_node(tag as i64, [n.x, n.y, n.z], at())?;
+            reader
+                .add_node(tag as i64, [n.x, n.y, n.z], at())
+                .map_err(in_block("$Nodes", block.entity_dim, block.entity_tag))?;
         }
     }
     // The physical tags of each entity, by (dimension, tag).
@@ -98,14 +112,25 @@ pub fn parse(bytes: &[u8], path: &Path, scale: f64) -> Result<FileMesh, MeshFile
                 );
                 for e in &block.elements {
                     let nodes: Vec<i64> = e.nodes.iter().map(|&n| n as i64).collect();
-                    let hex: [i64; 8] = nodes.as_slice().try_into().map_err(|_| {
-                        error(
-                            path,
-                            0,
-                            format!("element {} has {} nodes, not 8", e.element_tag, nodes.len()),
-                        )
-                    })?;
-                    reader.element(e.element_tag as i64, part, hex, at(), path)?;
+                    let block_of = || in_block("$Elements", dim, block.entity_tag);
+                    let hex: [i64; 8] = nodes
+                        .as_slice()
+                        .try_into()
+                        .map_err(|_| {
+                            error(
+                                path,
+                                0,
+                                format!(
+                                    "element {} has {} nodes, not 8",
+                                    e.element_tag,
+                                    nodes.len()
+                                ),
+                            )
+                        })
+                        .map_err(block_of())?;
+                    reader
+                        .element(e.element_tag as i64, part, hex, at(), path)
+                        .map_err(block_of())?;
                 }
             }
             (3, other) => {

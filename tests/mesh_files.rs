@@ -494,6 +494,17 @@ fn gmsh_tetrahedra_are_refused_and_bad_files_never_panic() {
         e.starts_with("cube.msh: element 5 is inverted or flat"),
         "{e}"
     );
+    // mshio keeps no line numbers: a refusal while the blocks are read names the block.
+    let degenerate = cube.replace("5 1 9 21 12 17 22 27 25 ", "5 1 9 21 12 17 22 27 27 ");
+    let e = kcview::gmsh::parse(degenerate.as_bytes(), Path::new("cube.msh"), 1.0)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.starts_with("cube.msh: element 5 repeats a node")
+            && e.ends_with("(in the $Elements block of volume 1)"),
+        "{e}"
+    );
     for name in ["cube.msh", "cube-bin.msh"] {
         let bytes = std::fs::read(data(name)).unwrap();
         let mut seed = common::Noise::new(11);
