@@ -38,13 +38,7 @@ pub fn time_to_solution(runs: &[TaylorRun]) -> Vec<(Method, Option<&TaylorRun>)>
     let (length, radius) = OPENRADIOSS_TAYLOR;
     let length_bound = (length / PUBLISHED_LENGTH - 1.0).abs();
     let radius_bound = (radius / PUBLISHED_RADIUS - 1.0).abs();
-    let mut methods: Vec<Method> = Vec::new();
-    for r in runs {
-        if !methods.contains(&r.method) {
-            methods.push(r.method);
-        }
-    }
-    methods
+    methods_of(runs)
         .into_iter()
         .map(|m| {
             let best = runs
@@ -194,6 +188,17 @@ pub fn footprint(model: &crate::solver::Model, state: &crate::solver::State) -> 
     (largest, if weight > 0.0 { sum / weight } else { 0.0 })
 }
 
+/// The methods of `runs`, in the order they first appear.
+fn methods_of(runs: &[TaylorRun]) -> Vec<Method> {
+    let mut methods: Vec<Method> = Vec::new();
+    for r in runs {
+        if !methods.contains(&r.method) {
+            methods.push(r.method);
+        }
+    }
+    methods
+}
+
 /// The study's table: one row per run; `time_to_solution` marks the run that is its method's
 /// time to solution ([`time_to_solution`]).
 pub fn taylor_csv(runs: &[TaylorRun]) -> String {
@@ -231,12 +236,7 @@ pub fn taylor_csv(runs: &[TaylorRun]) -> String {
 /// The study's chart: the size of each error against wall time, one curve per method, the
 /// points in order of resolution.
 pub fn taylor_chart(path: &Path, runs: &[TaylorRun]) -> Result<(), ChartError> {
-    let mut methods: Vec<Method> = Vec::new();
-    for r in runs {
-        if !methods.contains(&r.method) {
-            methods.push(r.method);
-        }
-    }
+    let methods = methods_of(runs);
     let panel = |title: &str, error: fn(&TaylorRun) -> f64| Panel {
         title: title.into(),
         x_label: "wall time (s)".into(),
