@@ -17,6 +17,10 @@
 //!   an element that tangles cannot invert a sub-cell;
 //! - the volume it has now, v = J V (J the point's det F since its last basis).
 //!
+//! Or, with [`Integration::SmoothingDomains`], sub-cells that are boxes of the current
+//! configuration, averaged by the divergence theorem, and the point row their mean (the
+//! comparison that keeps stress points the default: `docs/decisions.md#rebase-integration`).
+//!
 //! The rows are built on nodal values and composed with Λ ([`Rebuilt::compose`]), so they act
 //! on the same vector as every other point's, the RK coefficients, and Λ does not change. The
 //! deformation gradient a row measures is then the one since the reset, F_r (the identity at
@@ -64,6 +68,90 @@ pub const DEFAULT_STRAIN: f64 = 0.4;
 /// FE on the same nodes; shares from about 0.55 to 0.85 keep them within 15 %, with the
 /// reference's shapes, after stretch 1.5 with shear 0.5 (`docs/decisions.md#rebasing`).
 pub const STRESS_POINT_STABILIZATION: f64 = 0.65;
+
+/// How a re-based point's point row and sub-cells are integrated
+/// (`solver.rebase_integration`; the comparison is `docs/decisions.md#rebase-integration`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integration {
+    /// Direct RK derivatives at the point, corrected for the integration constraint, and
+    /// sub-cells that are stress points halfway to the current element centroids (a
+    /// variationally consistent nodal integration with a cell-free stabilization).
+    #[default]
+    StressPoints,
+    /// Smoothing domains of the current configuration: each slot's sub-cell is a box with a
+    /// corner at the point, along the principal axes of the point's current support and
+    /// towards its element's current centroid, with its share of the point's volume; its
+    /// gradient is the divergence-theorem average over the box (one point per face), and the
+    /// point row is the volume-weighted mean of its boxes', then corrected like the other.
+    SmoothingDomains,
+}
+
+impl Integration {
+    /// The share of the stabilization α its sub-cells carry.
+    pub fn stabilization_share(self) -> f64 {
+        match self {
+            Integration::StressPoints => STRESS_POINT_STABILIZATION,
+            Integration::SmoothingDomains => SMOOTHING_DOMAIN_STABILIZATION,
+        }
+    }
+
+    /// What its sub-cells are called in a diagnostic.
+    pub fn sub_cell(self) -> &'static str {
+        match self {
+            Integration::StressPoints => "stress point",
+            Integration::SmoothingDomains => "smoothing domain",
+        }
+    }
+
+    /// The name used in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integration::StressPoints => "stress_points",
+            Integration::SmoothingDomains => "smoothing_domains",
+        }
+    }
+}
+
+/// The share of α that smoothing-domain sub-cells carry: a box averages the gradient over its
+/// volume as an octant does, so the octants' full α (`docs/decisions.md#rebase-integration`).
+pub const SMOOTHING_DOMAIN_STABILIZATION: f64 = 1.0;
+
+/// Where slot k of a re-based point integrates (`None` in [`rebuild`]: a dead slot).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Sample {
+    /// A stress point: the gradients at this position.
+    Point(Vec3),
+    /// A smoothing box: its centre and its three edges (each a vector along the box; the box
+    /// is centre ± ½ edge along each), its gradient ∮ φ n dA / |box| by one point per face.
+    Box(Vec3, [Vec3; 3]),
+}
+
+impl Sample {
+    /// The smoothing box of a slot of the point at `x` towards `centroid` with volume
+    /// `volume`: edges along the principal axes `axes` (columns, orthonormal) in proportion to
+    /// `semi_axes`, each pointing to the side of `x` where `centroid` lies, scaled so that the
+    /// box holds `volume`.
+    pub fn smoothing_box(
+        x: Vec3,
+        centroid: Vec3,
+        volume: f64,
+        (axes, semi_axes): (&Mat3, Vec3),
+    ) -> Sample {
+        let scale = (volume / semi_axes.product()).cbrt();
+        let edges: [Vec3; 3] =
+            std::array::from_fn(|a| scale * semi_axes[a] * axes.column(a).into_owned());
+        let towards = axes.transpose() * (centroid - x);
+        let edges: [Vec3; 3] = std::array::from_fn(|a| {
+            if towards[a] < 0.0 {
+                -edges[a]
+            } else {
+                edges[a]
+            }
+        });
+        Sample::Box(x + 0.5 * (edges[0] + edges[1] + edges[2]), edges)
+    }
+}
 
 /// The basis of a re-based point.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -178,57 +266,156 @@ impl Rebuilt {
 }
 
 /// The stencils of the point at `x` with volume `volume` (its basis scale `scale`) on the
-/// current configuration `neighbours`: the point's direct RK gradients, and at each sample
-/// (`None`: a dead slot) the gradients there; `keep` says which nodes the point is linked to.
-/// A sample whose moment matrix cannot be inverted gets the point's gradients (its slot
-/// stabilizes nothing); the point's own is an error.
+/// current configuration `neighbours`, with `samples` integrated as `integration` says (`None`:
+/// a dead slot); `keep` says which nodes the point is linked to, `reach` how far beyond its
+/// support a column may lie and still take part in the correction ([`correct`]).
+///
+/// Stress points: the point's direct RK gradients, and at each sample the gradients there; a
+/// sample whose moment matrix cannot be inverted gets the point's gradients (its slot
+/// stabilizes nothing), and the point's own is an error. Smoothing domains: each box's
+/// gradient by the divergence theorem, the point's row their volume-weighted mean; a box
+/// whose face values cannot be had gets that mean, and an error only if no box can.
 pub fn rebuild(
     neighbours: &Neighbours,
     point: usize,
-    (x, volume, scale): (Vec3, f64, Vec3),
-    samples: &[Option<Vec3>],
+    (x, volume, scale, reach): (Vec3, f64, Vec3, f64),
+    samples: &[Option<Sample>],
     keep: impl Fn(usize) -> bool,
 ) -> Result<Rebuilt, IllConditioned> {
-    let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
     let keep = |c: usize| keep(neighbours.source(c).0);
-    neighbours.shape_functions(x, scale, keep, &mut near, &mut phi, &mut grad)?;
-    let entries: Vec<(Column, Vec3, f64, Vec3)> = near
+    let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+    let entries: Vec<(Column, Vec3, f64, Vec3)>;
+    let cells: Vec<Vec<(Column, Vec3)>>;
+    let kernel_neighbours: usize;
+    if samples
         .iter()
-        .zip(&grad)
-        .map(|(&c, &g)| {
-            let (position, support) = neighbours.candidate(c);
-            (
-                neighbours.source(c),
-                g,
-                kernel(x - position, support).0,
-                position,
-            )
-        })
-        .filter(|&(_, _, w, _)| w > 0.0)
-        .collect();
-    let own: Vec<(Column, Vec3)> = entries.iter().map(|&(c, g, _, _)| (c, g)).collect();
-    let cells = samples
-        .iter()
-        .map(|sample| {
-            let Some(at) = *sample else {
-                return Vec::new();
+        .flatten()
+        .all(|s| matches!(s, Sample::Point(_)))
+    {
+        neighbours.shape_functions(x, scale, keep, &mut near, &mut phi, &mut grad)?;
+        entries = near
+            .iter()
+            .zip(&grad)
+            .map(|(&c, &g)| {
+                let (position, support) = neighbours.candidate(c);
+                (
+                    neighbours.source(c),
+                    g,
+                    kernel(x - position, support).0,
+                    position,
+                )
+            })
+            .filter(|&(_, _, w, _)| w > 0.0)
+            .collect();
+        kernel_neighbours = entries.len();
+        let own: Vec<(Column, Vec3)> = entries.iter().map(|&(c, g, _, _)| (c, g)).collect();
+        cells = samples
+            .iter()
+            .map(|sample| {
+                let Some(Sample::Point(at)) = *sample else {
+                    return Vec::new();
+                };
+                match neighbours.shape_functions(at, scale, keep, &mut near, &mut phi, &mut grad) {
+                    Ok(()) => near
+                        .iter()
+                        .zip(&grad)
+                        .filter(|(_, g)| **g != Vec3::zeros())
+                        .map(|(&c, &g)| (neighbours.source(c), g))
+                        .collect(),
+                    Err(_) => own.clone(),
+                }
+            })
+            .collect();
+    } else {
+        // Column → (gradient, a candidate that stands for it), per box, then their mean.
+        let mut boxes: Vec<Option<BTreeMap<Column, (Vec3, usize)>>> = Vec::new();
+        let mut weights = Vec::new();
+        let mut failure = None;
+        for sample in samples {
+            let Some(Sample::Box(centre, edges)) = *sample else {
+                boxes.push(None);
+                weights.push(0.0);
+                continue;
             };
-            match neighbours.shape_functions(at, scale, keep, &mut near, &mut phi, &mut grad) {
-                Ok(()) => near
-                    .iter()
-                    .zip(&grad)
-                    .filter(|(_, g)| **g != Vec3::zeros())
-                    .map(|(&c, &g)| (neighbours.source(c), g))
-                    .collect(),
-                Err(_) => own.clone(),
+            let mut row: BTreeMap<Column, (Vec3, usize)> = BTreeMap::new();
+            let mut faces = || -> Result<(), IllConditioned> {
+                for edge in edges {
+                    let along = edge / edge.norm_squared();
+                    for side in [1.0, -1.0] {
+                        let at = centre + 0.5 * side * edge;
+                        neighbours.shape_values(at, scale, keep, &mut near, &mut phi)?;
+                        for (&c, &value) in near.iter().zip(&phi) {
+                            let e = row
+                                .entry(neighbours.source(c))
+                                .or_insert((Vec3::zeros(), c));
+                            e.0 += side * value * along;
+                        }
+                    }
+                }
+                Ok(())
+            };
+            match faces() {
+                Ok(()) => {
+                    boxes.push(Some(row));
+                    weights.push(edges[0].dot(&edges[1].cross(&edges[2])).abs());
+                }
+                Err(e) => {
+                    failure = Some(e);
+                    boxes.push(None);
+                    weights.push(0.0);
+                }
             }
-        })
-        .collect();
+        }
+        let total: f64 = weights.iter().sum();
+        if total <= 0.0 {
+            return Err(failure.unwrap_or(IllConditioned {
+                point: x,
+                neighbours: 0,
+                condition: f64::INFINITY,
+            }));
+        }
+        let mut mean: BTreeMap<Column, (Vec3, usize)> = BTreeMap::new();
+        for (row, w) in boxes.iter().zip(&weights) {
+            for (&c, &(g, candidate)) in row.iter().flatten() {
+                mean.entry(c).or_insert((Vec3::zeros(), candidate)).0 += (w / total) * g;
+            }
+        }
+        entries = mean
+            .iter()
+            .map(|(&c, &(g, candidate))| {
+                let (position, support) = neighbours.candidate(candidate);
+                let w = crate::rk::cubic_spline(support.z(x - position) / reach).0;
+                (c, g, w, position)
+            })
+            .filter(|&(_, g, w, _)| w > 0.0 || g != Vec3::zeros())
+            .collect();
+        kernel_neighbours = mean
+            .values()
+            .filter(|&&(_, candidate)| {
+                let (position, support) = neighbours.candidate(candidate);
+                kernel(x - position, support).0 > 0.0
+            })
+            .count();
+        let own: Vec<(Column, Vec3)> = entries.iter().map(|&(c, g, _, _)| (c, g)).collect();
+        cells = samples
+            .iter()
+            .zip(&boxes)
+            .map(|(sample, row)| match (sample, row) {
+                (None, _) => Vec::new(),
+                (Some(_), None) => own.clone(),
+                (Some(_), Some(row)) => row
+                    .iter()
+                    .filter(|(_, (g, _))| *g != Vec3::zeros())
+                    .map(|(&c, &(g, _))| (c, g))
+                    .collect(),
+            })
+            .collect();
+    }
     Ok(Rebuilt {
         point,
         volume,
         scale,
-        kernel_neighbours: entries.len(),
+        kernel_neighbours,
         entries,
         cells,
     })

@@ -880,3 +880,27 @@ fn the_paraview_export_folder_is_checked_and_reported() {
     );
     assert!(pvd.is_file() && folder.join("elastic-bar_000000.vtu").is_file());
 }
+
+/// The integration of re-based points is one of the two the solver has; another is refused
+/// naming the field and the two.
+#[test]
+fn the_rebase_integration_is_checked() {
+    for integration in ["stress_points", "smoothing_domains"] {
+        let set = format!("solver.rebase_integration=\"{integration}\"");
+        let (code, _, err) = kcview(&["check", "taylor-bar", "--set", &set]);
+        assert_eq!(code, 0, "{integration}: {err}");
+    }
+    let (code, _, err) = kcview(&[
+        "check",
+        "taylor-bar",
+        "--set",
+        "solver.rebase_integration=\"voronoi\"",
+    ]);
+    assert_clean_failure(code, &err);
+    assert!(
+        err.contains("solver.rebase_integration")
+            && err.contains("stress_points")
+            && err.contains("smoothing_domains"),
+        "{err}"
+    );
+}

@@ -10,7 +10,17 @@
 mod common;
 
 use common::*;
+use kcview::rebase::Integration;
 use kcview::solver::{compute_forces, Controls, Failure, Model, State};
+
+/// Both ways of integrating re-based points.
+const INTEGRATIONS: [Integration; 2] = [Integration::StressPoints, Integration::SmoothingDomains];
+
+/// `model` with its re-based points integrated as `integration` says.
+fn integrated(mut model: Model, integration: Integration) -> Model {
+    model.rk.as_mut().unwrap().rebase_integration = integration;
+    model
+}
 use kcview::{Mat3, Vec3};
 
 /// Stretch 3 along x with shear 1 (x gains y): the homogeneous deformation of the patch tests.
@@ -74,23 +84,33 @@ fn assert_patch_tests_after_reset(model: &Model, label: &str) {
 }
 
 /// An RK block re-based after stretch 3 with shear 1 passes the patch test and the Galerkin
-/// patch test, regular and distorted.
+/// patch test, regular and distorted, in both integrations.
 #[test]
 fn rebased_block_passes_the_patch_tests() {
-    for distortion in [0.0, 0.15] {
+    for (distortion, integration) in [0.0, 0.15]
+        .into_iter()
+        .flat_map(|d| INTEGRATIONS.map(|i| (d, i)))
+    {
         let model = elastic_model(block(5, distortion, 7), Controls::default().stabilization)
             .into_rk(kcview::rk::DEFAULT_SUPPORT)
             .unwrap();
-        assert_patch_tests_after_reset(&model, &format!("rk, distortion {distortion}"));
+        let model = integrated(model, integration);
+        assert_patch_tests_after_reset(
+            &model,
+            &format!("rk, distortion {distortion}, {integration:?}"),
+        );
     }
 }
 
 /// A transition zone (R = 0, 0 < R < 1 and R = 1 in one block, the R = 1 points re-based
 /// after stretch 3 with shear 1) passes the patch test and the Galerkin patch test, regular
-/// and distorted.
+/// and distorted, in both integrations.
 #[test]
 fn rebased_transition_zone_passes_the_patch_tests() {
-    for distortion in [0.0, 0.15] {
+    for (distortion, integration) in [0.0, 0.15]
+        .into_iter()
+        .flat_map(|d| INTEGRATIONS.map(|i| (d, i)))
+    {
         let mesh = block(5, distortion, 11);
         let (d1, d2) = (0.015, 0.03);
         let r: Vec<f64> = mesh
@@ -103,17 +123,24 @@ fn rebased_transition_zone_passes_the_patch_tests() {
         let model = elastic_model(mesh, Controls::default().stabilization)
             .into_coupled(kcview::rk::DEFAULT_SUPPORT, r)
             .unwrap();
-        assert_patch_tests_after_reset(&model, &format!("coupled, distortion {distortion}"));
+        let model = integrated(model, integration);
+        assert_patch_tests_after_reset(
+            &model,
+            &format!("coupled, distortion {distortion}, {integration:?}"),
+        );
     }
 }
 
 /// After a deformation that is not homogeneous (x = X + κ (Y², Z², X²) / L, gradients up to
 /// 0.6), the RK coefficients of the positions are no longer the nodal positions; a re-based
 /// point's rows must still measure F_r = 1 at its reset (to 1e-10), in an RK block and in a
-/// transition zone, regular and distorted.
+/// transition zone, regular and distorted, in both integrations.
 #[test]
 fn rebased_rows_measure_no_deformation_at_the_reset() {
-    for (distortion, zone) in [(0.0, false), (0.15, false), (0.0, true), (0.15, true)] {
+    let cases = [(0.0, false), (0.15, false), (0.0, true), (0.15, true)];
+    for ((distortion, zone), integration) in
+        cases.into_iter().flat_map(|c| INTEGRATIONS.map(|i| (c, i)))
+    {
         let mesh = block(5, distortion, 13);
         let rk = kcview::rk::DEFAULT_SUPPORT;
         let model = elastic_model(mesh.clone(), Controls::default().stabilization);
@@ -127,6 +154,7 @@ fn rebased_rows_measure_no_deformation_at_the_reset() {
         } else {
             model.into_rk(rk).unwrap()
         };
+        let model = integrated(model, integration);
         let mut state = State::new(&model, vec![Vec3::zeros(); model.points()]).unwrap();
         let (kappa, length) = (0.3, 0.04);
         for i in 0..model.points() {
@@ -152,7 +180,7 @@ fn rebased_rows_measure_no_deformation_at_the_reset() {
             let err = (f_r - Mat3::identity()).norm();
             assert!(
                 err < 1e-10,
-                "distortion {distortion}, zone {zone}: point {i}: F_r error {err:e}"
+                "distortion {distortion}, zone {zone}, {integration:?}: point {i}: F_r error {err:e}"
             );
         }
     }
@@ -164,7 +192,9 @@ fn rebased_rows_measure_no_deformation_at_the_reset() {
 /// deformed nodes, within 15 % and with the reference's shapes
 /// ([`assert_no_spurious_modes_of`]), regular and distorted. (After stretch 3 with shear 1
 /// the frequencies stay within 15 % but the tenth mode's shape reaches 1.28 of the band top:
-/// `docs/decisions.md#rebasing`.)
+/// `docs/decisions.md#rebasing`.) The default integration, stress points: smoothing domains
+/// fail this test at every share of α tried, which is why they are not the default
+/// (`docs/decisions.md#rebase-integration`).
 #[test]
 fn rebased_block_has_no_spurious_low_energy_modes() {
     let moderate = Mat3::new(1.5, 0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
@@ -177,6 +207,10 @@ fn rebased_block_has_no_spurious_low_energy_modes() {
         let model = elastic_model(block(4, distortion, 5), Controls::default().stabilization)
             .into_rk(kcview::rk::DEFAULT_SUPPORT)
             .unwrap();
+        assert_eq!(
+            model.rk.as_ref().unwrap().rebase_integration,
+            Integration::StressPoints
+        );
         let mut state = deformed(&model, f);
         let points = converted(&state);
         state.rebase(&model, &points).unwrap();
@@ -196,12 +230,17 @@ fn rebased_block_has_no_spurious_low_energy_modes() {
 /// than its rim: the vortex x = c + Q(θ(r)) (X − c), θ = θ₀ exp(−r²/r₀²), r₀ = 25 mm, θ₀ =
 /// `turn` · t / `duration`. Returns the model (elastic RK, re-based past `strain` if given).
 fn vortex_model(strain: Option<f64>) -> Model {
+    vortex_model_integrated(strain, Integration::default())
+}
+
+/// [`vortex_model`] with its re-based points integrated as `integration` says.
+fn vortex_model_integrated(strain: Option<f64>, integration: Integration) -> Model {
     let mesh = kcview::mesh::Mesh::block(Vec3::zeros(), Vec3::new(0.08, 0.08, 0.02), [8, 8, 2]);
     let mut model = elastic_model(mesh, Controls::default().stabilization)
         .into_rk(kcview::rk::DEFAULT_SUPPORT)
         .unwrap();
     model.rk.as_mut().unwrap().rebase_strain = strain;
-    model
+    integrated(model, integration)
 }
 
 const VORTEX_TURN: f64 = 5.0;
@@ -256,7 +295,7 @@ fn median_error(model: &Model, state: &State) -> f64 {
 /// through the whole turn. Where both run (at 2.6e-4 s, 3.25 rad) the re-based points'
 /// deformation gradients are as close to the vortex's as the reference configuration's: the
 /// median relative error within 20 % of theirs (both are limited by the same resolution: the
-/// turn varies by up to 1.1 rad over a spacing there).
+/// turn varies by up to 1.1 rad over a spacing there). Both integrations.
 #[test]
 fn rebased_points_carry_on_where_the_octants_invert() {
     let reference = drive_vortex(&vortex_model(None), VORTEX_DURATION);
@@ -265,26 +304,41 @@ fn rebased_points_carry_on_where_the_octants_invert() {
         matches!(failure, Failure::InvertedPoint { part: "octant", .. }),
         "{failure}"
     );
-    let model = vortex_model(Some(kcview::rebase::DEFAULT_STRAIN));
-    let state = drive_vortex(&model, VORTEX_DURATION).unwrap();
-    let resets: usize = state.conversion.rebasings.iter().map(|r| r.points).sum();
-    println!(
-        "without re-basing: {failure}; re-based: {} steps, {resets} resets in {} steps",
-        state.clock.step,
-        state.conversion.rebasings.len()
-    );
-    assert!(resets > model.points());
     let both = 2.6e-4;
-    let off = median_error(&model, &drive_vortex(&vortex_model(None), both).unwrap());
-    let on = median_error(&model, &drive_vortex(&model, both).unwrap());
-    println!("median F error at {both:e} s: {on:.3e} re-based, {off:.3e} without");
-    assert!(on <= 1.2 * off, "{on:e} against {off:e}");
+    let off = median_error(
+        &vortex_model(None),
+        &drive_vortex(&vortex_model(None), both).unwrap(),
+    );
+    for integration in INTEGRATIONS {
+        let model = vortex_model_integrated(Some(kcview::rebase::DEFAULT_STRAIN), integration);
+        let state = drive_vortex(&model, VORTEX_DURATION).unwrap();
+        let resets: usize = state.conversion.rebasings.iter().map(|r| r.points).sum();
+        println!(
+            "{integration:?}: without re-basing: {failure}; re-based: {} steps, {resets} resets in {} steps",
+            state.clock.step,
+            state.conversion.rebasings.len()
+        );
+        assert!(resets > model.points());
+        let on = median_error(&model, &drive_vortex(&model, both).unwrap());
+        println!(
+            "{integration:?}: median F error at {both:e} s: {on:.3e} re-based, {off:.3e} without"
+        );
+        assert!(on <= 1.2 * off, "{integration:?}: {on:e} against {off:e}");
+    }
 }
 
-/// Re-basing gives the same results for 1 and 2 threads, bit for bit.
+/// Re-basing gives the same results for 1 and 2 threads, bit for bit, in both integrations.
 #[test]
 fn rebased_runs_are_deterministic_for_any_thread_count() {
-    let model = vortex_model(Some(kcview::rebase::DEFAULT_STRAIN));
+    for integration in INTEGRATIONS {
+        deterministic_for_any_thread_count(vortex_model_integrated(
+            Some(kcview::rebase::DEFAULT_STRAIN),
+            integration,
+        ));
+    }
+}
+
+fn deterministic_for_any_thread_count(model: Model) {
     let run = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -307,11 +361,12 @@ fn rebased_runs_are_deterministic_for_any_thread_count() {
 
 /// A free elastic RK block of 5 × 5 × 5 nodes set stretching along x at up to 20 m/s, run
 /// for 30 µs (about two periods of its lowest mode): returns the state.
-fn stretching_block(strain: Option<f64>) -> (Model, State) {
+fn stretching_block(strain: Option<f64>, integration: Integration) -> (Model, State) {
     let mut model = elastic_model(block(5, 0.1, 3), Controls::default().stabilization)
         .into_rk(kcview::rk::DEFAULT_SUPPORT)
         .unwrap();
     model.rk.as_mut().unwrap().rebase_strain = strain;
+    let model = integrated(model, integration);
     let velocity = model
         .mesh
         .nodes
@@ -329,8 +384,8 @@ fn stretching_block(strain: Option<f64>) -> (Model, State) {
 /// bit.
 #[test]
 fn a_tolerance_never_reached_changes_nothing() {
-    let (_, off) = stretching_block(None);
-    let (_, on) = stretching_block(Some(10.0));
+    let (_, off) = stretching_block(None, Integration::default());
+    let (_, on) = stretching_block(Some(10.0), Integration::default());
     assert!(on.conversion.rebasings.is_empty());
     assert_eq!(off.clock.step, on.clock.step);
     for i in 0..off.motion.x.len() {
@@ -342,7 +397,7 @@ fn a_tolerance_never_reached_changes_nothing() {
 
 /// Energy across resets: the stretching block re-based whenever its strain since the last
 /// basis passes 0.02 % (many resets) keeps its energy balance within that of the same run
-/// without re-basing, or within 1 % of the initial energy.
+/// without re-basing, or within 1 % of the initial energy, in both integrations.
 #[test]
 fn energy_balance_holds_across_resets() {
     let error = |(model, state): (Model, State)| {
@@ -352,11 +407,18 @@ fn energy_balance_holds_across_resets() {
             state.conversion.rebasings.len(),
         )
     };
-    let (without, _) = error(stretching_block(None));
-    let (with, resets) = error(stretching_block(Some(0.0002)));
-    println!("energy error {with:.3e} with {resets} re-basing steps, {without:.3e} without");
-    assert!(resets >= 5, "{resets} re-basing steps");
-    assert!(with <= without.max(0.01), "{with:e} against {without:e}");
+    let (without, _) = error(stretching_block(None, Integration::default()));
+    for integration in INTEGRATIONS {
+        let (with, resets) = error(stretching_block(Some(0.0002), integration));
+        println!(
+            "{integration:?}: energy error {with:.3e} with {resets} re-basing steps, {without:.3e} without"
+        );
+        assert!(resets >= 5, "{integration:?}: {resets} re-basing steps");
+        assert!(
+            with <= without.max(0.01),
+            "{integration:?}: {with:e} against {without:e}"
+        );
+    }
 }
 
 /// The RK Taylor bar at 4 × 40 (227 m/s, to 80 µs) re-based at the default tolerance

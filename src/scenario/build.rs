@@ -486,6 +486,7 @@ impl Loaded {
         };
         if let Some(rk) = &mut model.rk {
             rk.rebase_strain = s.solver.rebase.then_some(s.solver.rebase_strain);
+            rk.rebase_integration = s.solver.rebase_integration;
         }
         Ok(model)
     }

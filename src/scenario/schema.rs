@@ -208,6 +208,9 @@ pub struct SolverSection {
     /// The logarithmic principal stretch since the last basis that re-bases a fully
     /// converted point (default [`crate::rebase::DEFAULT_STRAIN`]).
     pub rebase_strain: f64,
+    /// How re-based points are integrated: `"stress_points"` (default) or
+    /// `"smoothing_domains"` ([`crate::rebase::Integration`]).
+    pub rebase_integration: crate::rebase::Integration,
 }
 
 impl Default for SolverSection {
@@ -222,6 +225,7 @@ impl Default for SolverSection {
             rk_support: crate::rk::DEFAULT_SUPPORT,
             rebase: false,
             rebase_strain: crate::rebase::DEFAULT_STRAIN,
+            rebase_integration: crate::rebase::Integration::default(),
         }
     }
 }

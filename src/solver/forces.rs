@@ -373,12 +373,16 @@ impl PointUpdate<'_> {
     ) -> Option<Mat3> {
         let ni = self.ni;
         let (lambda, mu) = material.elastic().lame();
-        // A re-based point's sub-cells are stress points, which see more of a mode than an
-        // octant's average does (`crate::rebase::STRESS_POINT_STABILIZATION`).
+        // A re-based point's sub-cells are those of its integration: stress points see more
+        // of a mode than an octant's average does (`crate::rebase::Integration`).
         let rebased = self.bases.is_some_and(|b| b[i].is_some());
-        let (alpha, sub_cell) = if rebased {
-            let share = crate::rebase::STRESS_POINT_STABILIZATION;
-            (share * self.model.controls.stabilization, "stress point")
+        let (alpha, sub_cell) = if let Some(rk) = self.model.rk.as_ref().filter(|_| rebased) {
+            let integration = rk.rebase_integration;
+            let share = integration.stabilization_share();
+            (
+                share * self.model.controls.stabilization,
+                integration.sub_cell(),
+            )
         } else {
             (self.model.controls.stabilization, "octant")
         };

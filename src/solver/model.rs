@@ -108,6 +108,8 @@ pub struct RkSpace {
     /// The logarithmic stretch since its last basis past which a fully converted point is
     /// re-based on the current configuration (None: never; [`crate::rebase`]).
     pub rebase_strain: Option<f64>,
+    /// How re-based points are integrated.
+    pub rebase_integration: crate::rebase::Integration,
 }
 
 impl Model {
@@ -262,6 +264,7 @@ impl Model {
             triggers: Vec::new(),
             zone: crate::coupling::Zone::default(),
             rebase_strain: None,
+            rebase_integration: crate::rebase::Integration::default(),
         });
         Ok(self)
     }

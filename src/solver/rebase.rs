@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use super::state::Rebasing;
 use super::{Failure, Model, State};
 use crate::nodal_integration::ImageStencils;
-use crate::rebase::{Basis, Column, Rebuilt};
+use crate::rebase::{Basis, Column, Integration, Rebuilt, Sample};
 use crate::rk::Neighbours;
 use crate::{Mat3, Vec3};
 use std::collections::BTreeMap;
@@ -100,18 +100,38 @@ pub(super) fn rebase(
         })
         .collect();
     let target = integration_target(stencils, work, points);
+    let integration = rk.rebase_integration;
+    let reach = 1.0 + 1.0 / rk.normalized_support;
     let mut rebuilt: Vec<Rebuilt> = prepared
         .par_iter()
         .map(|(i, _, volume, fractions)| {
             let i = *i;
-            let samples: Vec<Option<Vec3>> = adjacent[i]
+            // The principal axes of the point's current support, for its smoothing boxes.
+            let frame = (integration == Integration::SmoothingDomains).then(|| {
+                let eigen = supports[i].metric.symmetric_eigen();
+                (
+                    eigen.eigenvectors,
+                    eigen
+                        .eigenvalues
+                        .map(|v| 1.0 / v.max(f64::MIN_POSITIVE).sqrt()),
+                )
+            });
+            let samples: Vec<Option<Sample>> = adjacent[i]
                 .iter()
                 .zip(fractions)
                 .map(|(&(e, _), &fraction)| {
                     (fraction > 0.0).then(|| {
                         let centroid =
                             model.mesh.hexes[e].iter().map(|&j| x[j]).sum::<Vec3>() / 8.0;
-                        x[i] + 0.5 * (centroid - x[i])
+                        match &frame {
+                            None => Sample::Point(x[i] + 0.5 * (centroid - x[i])),
+                            Some((axes, semi_axes)) => Sample::smoothing_box(
+                                x[i],
+                                centroid,
+                                volume * fraction,
+                                (axes, *semi_axes),
+                            ),
+                        }
                     })
                 })
                 .collect();
@@ -119,7 +139,7 @@ pub(super) fn rebase(
             crate::rebase::rebuild(
                 &neighbours,
                 i,
-                (x[i], *volume, supports[i].reach),
+                (x[i], *volume, supports[i].reach, reach),
                 &samples,
                 keep,
             )
@@ -141,7 +161,6 @@ pub(super) fn rebase(
         r.compose(|j| (map.row(j), map.row_images(j)), position);
     });
     let keep = |i: usize, j: usize| links.is_none_or(|l| l.linked(i, j));
-    let reach = 1.0 + 1.0 / rk.normalized_support;
     let correction =
         crate::rebase::correct(&mut rebuilt, &target, &neighbours, (reach, &position), keep);
     let n = model.points();
