@@ -264,3 +264,30 @@ fn failed_rk_points_that_invert_become_debris() {
         "momentum {p:?} of {scale:e}"
     );
 }
+
+/// A body that is all free debris has nothing that limits the step: its motion is ballistic,
+/// and the step stays as it was instead of growing without bound (before, it became infinite
+/// and the time with it). The bar of `bar-pull-apart` failing everywhere at the first step
+/// (a threshold of 0), stepped directly: every point flies at its initial velocity.
+#[test]
+fn a_body_of_free_debris_keeps_its_step() {
+    let sets = ["fracture.failure.threshold=0.0".to_string()];
+    let loaded = scenario::load("bar-pull-apart", &sets).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let (first, v0) = (state.clock.dt, state.motion.v.clone());
+    for _ in 0..20 {
+        kcview::solver::step(&model, &mut state).unwrap();
+    }
+    let free = state.fragments(&model).list.len();
+    assert_eq!(free, model.points(), "every point is its own fragment");
+    assert_eq!(state.clock.dt, first);
+    let t = state.clock.time;
+    assert!((t - 20.0 * first).abs() < 1e-12 * t, "time {t:e}");
+    for (i, (x, v)) in state.motion.x.iter().zip(&v0).enumerate() {
+        let expected = model.mesh.nodes[i] + v * t;
+        assert!(
+            (x - expected).norm() < 1e-12,
+            "point {i}: {x:?} against {expected:?}"
+        );
+    }
+}

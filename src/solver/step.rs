@@ -150,9 +150,16 @@ fn advance_coefficients(state: &mut State) -> Result<(), Failure> {
 }
 
 /// The stable step of the new state, or a collapse below the limit; Δt^{n−½} takes this step.
+/// Where nothing limits it (every element dead and every point free debris, so the motion is
+/// ballistic), the step stays as it was.
 fn next_time_step(model: &Model, state: &mut State) -> Result<(), Failure> {
     let (dt_new, limiter) = stable_time_step(model, state)?;
     let clock = &mut state.clock;
+    let (dt_new, limiter) = if dt_new.is_finite() {
+        (dt_new, limiter)
+    } else {
+        (clock.dt, clock.limiter)
+    };
     let limit = model.controls.min_time_step_ratio * clock.dt_first;
     if dt_new < limit {
         return Err(Failure::TimeStepCollapse {
