@@ -73,7 +73,7 @@ use crate::Vec3;
 pub type StencilRows = Vec<Vec<(usize, Vec3)>>;
 
 /// Gradient weights of a set of rows (integration points or sub-cells) in CSR form, with the
-/// transposed index so forces are gathered per node in a fixed order.
+/// transposed index so forces are gathered per node in a fixed order (where they are).
 #[derive(Clone, Debug, Default)]
 pub struct Stencils {
     /// Row r's entries are `offsets[r]..offsets[r + 1]`.
@@ -82,12 +82,11 @@ pub struct Stencils {
     pub nodes: Vec<u32>,
     /// The reference-gradient weight g_rJ of each entry.
     pub weights: Vec<Vec3>,
-    /// Node J's transposed entries are `by_node_offsets[J]..by_node_offsets[J + 1]`.
-    pub by_node_offsets: Vec<usize>,
-    /// For each transposed entry, the row it belongs to.
-    pub by_node_rows: Vec<u32>,
-    /// For each transposed entry, its index into `nodes` / `weights`.
-    pub by_node_entries: Vec<u32>,
+    /// The transposed index over every row, or none where no force is gathered through all
+    /// of them: the point rows, whose forces go through their octants or through
+    /// [`NodalIntegration::point_gather`], and whose users scan them
+    /// ([`Stencils::rows_using_any`]).
+    pub by_node: Option<Transposed>,
 }
 
 /// A transposed index over some rows of a [`Stencils`]: node J's entries are
@@ -173,7 +172,8 @@ impl Stencils {
     }
 
     /// These stencils with the rows `replaced` (`(row, entries)`, in increasing row order)
-    /// swapped in: the other rows are copied in blocks, and the transposed index rebuilt.
+    /// swapped in: the other rows are copied in blocks, and the transposed index, if kept,
+    /// rebuilt.
     pub fn with_rows_replaced<'r>(
         &self,
         replaced: impl IntoIterator<Item = (usize, &'r [(usize, Vec3)])>,
@@ -210,7 +210,16 @@ impl Stencils {
             next = r + 1;
         }
         copy_until(&mut offsets, &mut nodes, &mut weights, next, self.rows());
-        Stencils::indexed(offsets, nodes, weights, node_count)
+        if self.by_node.is_some() {
+            Stencils::indexed(offsets, nodes, weights, node_count)
+        } else {
+            Stencils {
+                offsets,
+                nodes,
+                weights,
+                by_node: None,
+            }
+        }
     }
 
     /// The stencils of CSR arrays, with their transposed index.
@@ -225,9 +234,15 @@ impl Stencils {
             offsets,
             nodes,
             weights,
-            by_node_offsets: index.offsets,
-            by_node_rows: index.rows,
-            by_node_entries: index.entries,
+            by_node: Some(index),
+        }
+    }
+
+    /// These stencils without their transposed index.
+    pub fn without_index(self) -> Stencils {
+        Stencils {
+            by_node: None,
+            ..self
         }
     }
 
@@ -257,16 +272,39 @@ impl Stencils {
         size_of_val(&self.offsets[..])
             + size_of_val(&self.nodes[..])
             + size_of_val(&self.weights[..])
-            + size_of_val(&self.by_node_offsets[..])
-            + size_of_val(&self.by_node_rows[..])
-            + size_of_val(&self.by_node_entries[..])
+            + self.by_node.as_ref().map_or(0, Transposed::bytes)
     }
 
-    /// The rows whose stencil holds node J, in increasing order.
+    /// The transposed index (these stencils keep one).
+    fn index(&self) -> &Transposed {
+        self.by_node
+            .as_ref()
+            .expect("stencils gathered per node keep their transposed index")
+    }
+
+    /// The rows whose stencil holds node J, in increasing order (these stencils keep their
+    /// transposed index).
     pub fn rows_using(&self, node: usize) -> impl Iterator<Item = usize> + '_ {
-        self.by_node_rows[self.by_node_offsets[node]..self.by_node_offsets[node + 1]]
+        let index = self.index();
+        index.rows[index.offsets[node]..index.offsets[node + 1]]
             .iter()
             .map(|&r| r as usize)
+    }
+
+    /// Every (row, node) with the node `marked` in the row's stencil, by row and then by
+    /// entry: a scan of all the rows, for stencils without a transposed index.
+    pub fn rows_using_any(&self, marked: &[bool]) -> Vec<(usize, usize)> {
+        use rayon::prelude::*;
+        (0..self.rows())
+            .into_par_iter()
+            .flat_map_iter(|r| {
+                self.nodes[self.offsets[r]..self.offsets[r + 1]]
+                    .iter()
+                    .map(|&j| j as usize)
+                    .filter(|&j| marked[j])
+                    .map(move |j| (r, j))
+            })
+            .collect()
     }
 
     /// Number of rows.
@@ -302,13 +340,7 @@ impl Stencils {
     /// `t(r)` (V P for points) put on node J.
     #[inline]
     pub fn gather(&self, node: usize, t: impl Fn(usize) -> crate::Mat3) -> Vec3 {
-        let mut f = Vec3::zeros();
-        for k in self.by_node_offsets[node]..self.by_node_offsets[node + 1] {
-            let row = self.by_node_rows[k] as usize;
-            let e = self.by_node_entries[k] as usize;
-            f += t(row) * self.weights[e];
-        }
-        f
+        self.gather_indexed(self.index(), node, t)
     }
 }
 
@@ -383,10 +415,11 @@ impl ImageStencils {
     #[inline]
     pub fn gather(&self, node: usize, t: impl Fn(usize) -> crate::Mat3) -> Vec3 {
         let s = &self.stencils;
+        let index = s.index();
         let mut f = Vec3::zeros();
-        for k in s.by_node_offsets[node]..s.by_node_offsets[node + 1] {
-            let row = s.by_node_rows[k] as usize;
-            let e = s.by_node_entries[k] as usize;
+        for k in index.offsets[node]..index.offsets[node + 1] {
+            let row = index.rows[k] as usize;
+            let e = index.entries[k] as usize;
             f += Symmetry::vector(self.images[e], t(row) * s.weights[e]);
         }
         f
@@ -492,7 +525,7 @@ impl NodalIntegration {
         }
         let mut ni = NodalIntegration {
             volume,
-            points: Stencils::from_rows(&point_rows, n),
+            points: Stencils::from_rows(&point_rows, n).without_index(),
             subcells: Stencils::from_rows(&subcell_rows, n),
             subcell_volume,
             subcell_offsets,

@@ -56,17 +56,30 @@ pub(super) fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> 
         .collect();
     nodes.sort_unstable();
     nodes.dedup();
-    if let Some(stencils) = &state.approximation.stencils {
+    if let Some(stencils) = state
+        .approximation
+        .stencils
+        .as_ref()
+        .filter(|_| !nodes.is_empty())
+    {
         let ni = &stencils.integration;
+        let mut marked = vec![false; model.points()];
         for &k in &nodes {
-            let images = ni
-                .point_images
+            marked[k] = true;
+        }
+        let images = nodes.iter().flat_map(|&k| {
+            ni.point_images
                 .iter()
-                .flat_map(|im| im.stencils.rows_using(k));
-            for r in ni.points.rows_using(k).chain(images) {
-                if stencils.basis(r).is_some() {
-                    rebased[r] = true;
-                }
+                .flat_map(move |im| im.stencils.rows_using(k))
+        });
+        let direct = ni
+            .points
+            .rows_using_any(&marked)
+            .into_iter()
+            .map(|(r, _)| r);
+        for r in direct.chain(images) {
+            if stencils.basis(r).is_some() {
+                rebased[r] = true;
             }
         }
     }
@@ -273,18 +286,25 @@ fn break_links(model: &Model, state: &mut State) -> Vec<usize> {
         }
     }
     // Every point whose stencil or row of Λ used a broken point (or its mirror image).
+    let mut is_broken = vec![false; model.points()];
     for &k in &broken {
-        touched.push(k);
-        touched.extend(ni.points.rows_using(k));
+        is_broken[k] = true;
+    }
+    if !broken.is_empty() {
+        touched.extend(&broken);
+        touched.extend(
+            ni.points
+                .rows_using_any(&is_broken)
+                .into_iter()
+                .map(|(r, _)| r),
+        );
         if let Some(images) = &ni.point_images {
-            touched.extend(images.stencils.rows_using(k));
+            for &k in &broken {
+                touched.extend(images.stencils.rows_using(k));
+            }
         }
     }
     if let Some(rk) = map {
-        let mut is_broken = vec![false; model.points()];
-        for &k in &broken {
-            is_broken[k] = true;
-        }
         touched.extend(
             rk.lambda_rows
                 .iter()
@@ -481,12 +501,14 @@ fn crossing_links(
             .any(|&(e, _)| fracture.alive[e] && model.mesh.hexes[e].contains(&j))
     };
     let rows = &ni.points;
-    broken
-        .par_iter()
-        .flat_map_iter(|&k| {
-            rows.rows_using(k).flat_map(move |i| {
-                (rows.offsets[i]..rows.offsets[i + 1]).map(move |e| (k, i, rows.nodes[e] as usize))
-            })
+    let mut is_broken = vec![false; model.points()];
+    for &k in broken {
+        is_broken[k] = true;
+    }
+    rows.rows_using_any(&is_broken)
+        .into_par_iter()
+        .flat_map_iter(|(i, k)| {
+            (rows.offsets[i]..rows.offsets[i + 1]).map(move |e| (k, i, rows.nodes[e] as usize))
         })
         .filter(|&(k, i, j)| {
             i < j
