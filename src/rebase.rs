@@ -103,18 +103,11 @@ impl Integration {
             Integration::SmoothingDomains => "smoothing domain",
         }
     }
-
-    /// The name used in scenario files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Integration::StressPoints => "stress_points",
-            Integration::SmoothingDomains => "smoothing_domains",
-        }
-    }
 }
 
 /// The share of α that smoothing-domain sub-cells carry: a box averages the gradient over its
-/// volume as an octant does, so the octants' full α (`docs/decisions.md#rebase-integration`).
+/// volume as an octant does, so the octants' full α. No share from 0.65 to 3 passes the
+/// spurious-mode test (`docs/decisions.md#rebase-integration`).
 pub const SMOOTHING_DOMAIN_STABILIZATION: f64 = 1.0;
 
 /// Where slot k of a re-based point integrates (`None` in [`rebuild`]: a dead slot).
@@ -266,9 +259,10 @@ impl Rebuilt {
 }
 
 /// The stencils of the point at `x` with volume `volume` (its basis scale `scale`) on the
-/// current configuration `neighbours`, with `samples` integrated as `integration` says (`None`:
-/// a dead slot); `keep` says which nodes the point is linked to, `reach` how far beyond its
-/// support a column may lie and still take part in the correction ([`correct`]).
+/// current configuration `neighbours`, integrated as its `samples` say (stress points or
+/// smoothing boxes, [`Integration`]; `None`: a dead slot); `keep` says which nodes the point
+/// is linked to, `reach` how far beyond its support a column may lie and still take part in
+/// the correction ([`correct`]).
 ///
 /// Stress points: the point's direct RK gradients, and at each sample the gradients there; a
 /// sample whose moment matrix cannot be inverted gets the point's gradients (its slot

@@ -277,8 +277,18 @@ fn break_links(model: &Model, state: &mut State) -> Vec<usize> {
         &mut touched,
     );
     let ni = state.approximation.integration(model);
+    let mut is_broken = vec![false; model.points()];
+    for &k in &broken {
+        is_broken[k] = true;
+    }
+    // The point rows that use a broken point, with it: (row, broken point).
+    let using = if broken.is_empty() {
+        Vec::new()
+    } else {
+        ni.points.rows_using_any(&is_broken)
+    };
     if let Some(rk) = &model.rk {
-        let crossing = crossing_links(model, rk, &adjacent, fracture, ni, coupling, &broken);
+        let crossing = crossing_links(model, rk, &adjacent, fracture, ni, coupling, &using);
         for (i, j) in crossing {
             if fracture.cut(i, j) {
                 touched.extend([i, j]);
@@ -286,18 +296,9 @@ fn break_links(model: &Model, state: &mut State) -> Vec<usize> {
         }
     }
     // Every point whose stencil or row of Λ used a broken point (or its mirror image).
-    let mut is_broken = vec![false; model.points()];
-    for &k in &broken {
-        is_broken[k] = true;
-    }
     if !broken.is_empty() {
         touched.extend(&broken);
-        touched.extend(
-            ni.points
-                .rows_using_any(&is_broken)
-                .into_iter()
-                .map(|(r, _)| r),
-        );
+        touched.extend(using.iter().map(|&(r, _)| r));
         if let Some(images) = &ni.point_images {
             for &k in &broken {
                 touched.extend(images.stencils.rows_using(k));
@@ -482,8 +483,8 @@ fn kill_elements(
 }
 
 /// The visibility criterion: the linked pairs of points (one of them with R > 0, no living
-/// element shared) of the stencils that use a point of `broken` whose segment passes
-/// through that point.
+/// element shared) of the point rows in `using` (each row that uses a broken point, with that
+/// point) whose segment passes through that broken point.
 fn crossing_links(
     model: &Model,
     rk: &RkSpace,
@@ -491,7 +492,7 @@ fn crossing_links(
     fracture: &FractureState,
     ni: &NodalIntegration,
     coupling: &[f64],
-    broken: &[usize],
+    using: &[(usize, usize)],
 ) -> Vec<(usize, usize)> {
     let limit = VISIBILITY / rk.normalized_support;
     let nodes = &model.mesh.nodes;
@@ -501,13 +502,9 @@ fn crossing_links(
             .any(|&(e, _)| fracture.alive[e] && model.mesh.hexes[e].contains(&j))
     };
     let rows = &ni.points;
-    let mut is_broken = vec![false; model.points()];
-    for &k in broken {
-        is_broken[k] = true;
-    }
-    rows.rows_using_any(&is_broken)
-        .into_par_iter()
-        .flat_map_iter(|(i, k)| {
+    using
+        .par_iter()
+        .flat_map_iter(|&(i, k)| {
             (rows.offsets[i]..rows.offsets[i + 1]).map(move |e| (k, i, rows.nodes[e] as usize))
         })
         .filter(|&(k, i, j)| {
