@@ -277,134 +277,15 @@ pub fn rebuild(
     keep: impl Fn(usize) -> bool,
 ) -> Result<Rebuilt, IllConditioned> {
     let keep = |c: usize| keep(neighbours.source(c).0);
-    let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
-    let entries: Vec<(Column, Vec3, f64, Vec3)>;
-    let cells: Vec<Vec<(Column, Vec3)>>;
-    let kernel_neighbours: usize;
-    if samples
+    let ((entries, cells), kernel_neighbours) = if samples
         .iter()
         .flatten()
         .all(|s| matches!(s, Sample::Point(_)))
     {
-        neighbours.shape_functions(x, scale, keep, &mut near, &mut phi, &mut grad)?;
-        entries = near
-            .iter()
-            .zip(&grad)
-            .map(|(&c, &g)| {
-                let (position, support) = neighbours.candidate(c);
-                (
-                    neighbours.source(c),
-                    g,
-                    kernel(x - position, support).0,
-                    position,
-                )
-            })
-            .filter(|&(_, _, w, _)| w > 0.0)
-            .collect();
-        kernel_neighbours = entries.len();
-        let own: Vec<(Column, Vec3)> = entries.iter().map(|&(c, g, _, _)| (c, g)).collect();
-        cells = samples
-            .iter()
-            .map(|sample| {
-                let Some(Sample::Point(at)) = *sample else {
-                    return Vec::new();
-                };
-                match neighbours.shape_functions(at, scale, keep, &mut near, &mut phi, &mut grad) {
-                    Ok(()) => near
-                        .iter()
-                        .zip(&grad)
-                        .filter(|(_, g)| **g != Vec3::zeros())
-                        .map(|(&c, &g)| (neighbours.source(c), g))
-                        .collect(),
-                    Err(_) => own.clone(),
-                }
-            })
-            .collect();
+        stress_point_rows(neighbours, (x, scale), samples, keep)?
     } else {
-        // Column → (gradient, a candidate that stands for it), per box, then their mean.
-        let mut boxes: Vec<Option<BTreeMap<Column, (Vec3, usize)>>> = Vec::new();
-        let mut weights = Vec::new();
-        let mut failure = None;
-        for sample in samples {
-            let Some(Sample::Box(centre, edges)) = *sample else {
-                boxes.push(None);
-                weights.push(0.0);
-                continue;
-            };
-            let mut row: BTreeMap<Column, (Vec3, usize)> = BTreeMap::new();
-            let mut faces = || -> Result<(), IllConditioned> {
-                for edge in edges {
-                    let along = edge / edge.norm_squared();
-                    for side in [1.0, -1.0] {
-                        let at = centre + 0.5 * side * edge;
-                        neighbours.shape_values(at, scale, keep, &mut near, &mut phi)?;
-                        for (&c, &value) in near.iter().zip(&phi) {
-                            let e = row
-                                .entry(neighbours.source(c))
-                                .or_insert((Vec3::zeros(), c));
-                            e.0 += side * value * along;
-                        }
-                    }
-                }
-                Ok(())
-            };
-            match faces() {
-                Ok(()) => {
-                    boxes.push(Some(row));
-                    weights.push(edges[0].dot(&edges[1].cross(&edges[2])).abs());
-                }
-                Err(e) => {
-                    failure = Some(e);
-                    boxes.push(None);
-                    weights.push(0.0);
-                }
-            }
-        }
-        let total: f64 = weights.iter().sum();
-        if total <= 0.0 {
-            return Err(failure.unwrap_or(IllConditioned {
-                point: x,
-                neighbours: 0,
-                condition: f64::INFINITY,
-            }));
-        }
-        let mut mean: BTreeMap<Column, (Vec3, usize)> = BTreeMap::new();
-        for (row, w) in boxes.iter().zip(&weights) {
-            for (&c, &(g, candidate)) in row.iter().flatten() {
-                mean.entry(c).or_insert((Vec3::zeros(), candidate)).0 += (w / total) * g;
-            }
-        }
-        entries = mean
-            .iter()
-            .map(|(&c, &(g, candidate))| {
-                let (position, support) = neighbours.candidate(candidate);
-                let w = crate::rk::cubic_spline(support.z(x - position) / reach).0;
-                (c, g, w, position)
-            })
-            .filter(|&(_, g, w, _)| w > 0.0 || g != Vec3::zeros())
-            .collect();
-        kernel_neighbours = mean
-            .values()
-            .filter(|&&(_, candidate)| {
-                let (position, support) = neighbours.candidate(candidate);
-                kernel(x - position, support).0 > 0.0
-            })
-            .count();
-        let own: Vec<(Column, Vec3)> = entries.iter().map(|&(c, g, _, _)| (c, g)).collect();
-        cells = samples
-            .iter()
-            .zip(&boxes)
-            .map(|(sample, row)| match (sample, row) {
-                (None, _) => Vec::new(),
-                (Some(_), None) => own.clone(),
-                (Some(_), Some(row)) => row
-                    .iter()
-                    .filter(|(_, (g, _))| *g != Vec3::zeros())
-                    .map(|(&c, &(g, _))| (c, g))
-                    .collect(),
-            })
-            .collect();
-    }
+        smoothing_domain_rows(neighbours, (x, scale, reach), samples, keep)?
+    };
     Ok(Rebuilt {
         point,
         volume,
@@ -413,6 +294,152 @@ pub fn rebuild(
         entries,
         cells,
     })
+}
+
+/// A point's entries (column, gradient, kernel weight, position) and its sub-cells' rows.
+type Rows = (Vec<(Column, Vec3, f64, Vec3)>, Vec<Vec<(Column, Vec3)>>);
+
+/// [`rebuild`]'s rows with stress points: the direct gradients at the point and at each
+/// sample (`keep` on candidates), and the count of the nodes whose kernels cover the point.
+fn stress_point_rows(
+    neighbours: &Neighbours,
+    (x, scale): (Vec3, Vec3),
+    samples: &[Option<Sample>],
+    keep: impl Fn(usize) -> bool + Copy,
+) -> Result<(Rows, usize), IllConditioned> {
+    let (mut near, mut phi, mut grad) = (Vec::new(), Vec::new(), Vec::new());
+    neighbours.shape_functions(x, scale, keep, &mut near, &mut phi, &mut grad)?;
+    let entries: Vec<(Column, Vec3, f64, Vec3)> = near
+        .iter()
+        .zip(&grad)
+        .map(|(&c, &g)| {
+            let (position, support) = neighbours.candidate(c);
+            (
+                neighbours.source(c),
+                g,
+                kernel(x - position, support).0,
+                position,
+            )
+        })
+        .filter(|&(_, _, w, _)| w > 0.0)
+        .collect();
+    let own: Vec<(Column, Vec3)> = entries.iter().map(|&(c, g, _, _)| (c, g)).collect();
+    let cells = samples
+        .iter()
+        .map(|sample| {
+            let Some(Sample::Point(at)) = *sample else {
+                return Vec::new();
+            };
+            match neighbours.shape_functions(at, scale, keep, &mut near, &mut phi, &mut grad) {
+                Ok(()) => near
+                    .iter()
+                    .zip(&grad)
+                    .filter(|(_, g)| **g != Vec3::zeros())
+                    .map(|(&c, &g)| (neighbours.source(c), g))
+                    .collect(),
+                Err(_) => own.clone(),
+            }
+        })
+        .collect();
+    let count = entries.len();
+    Ok(((entries, cells), count))
+}
+
+/// [`rebuild`]'s rows with smoothing domains: each box's divergence-theorem gradient, the
+/// point row their volume-weighted mean (entries weighted by the kernel enlarged `reach`
+/// times, so columns only the faces reach take part in the correction), and the count of the
+/// nodes whose kernels cover the point.
+fn smoothing_domain_rows(
+    neighbours: &Neighbours,
+    (x, scale, reach): (Vec3, Vec3, f64),
+    samples: &[Option<Sample>],
+    keep: impl Fn(usize) -> bool + Copy,
+) -> Result<(Rows, usize), IllConditioned> {
+    let (mut near, mut phi) = (Vec::new(), Vec::new());
+    // Column → (gradient, a candidate that stands for it), per box, then their mean.
+    let mut boxes: Vec<Option<BTreeMap<Column, (Vec3, usize)>>> = Vec::new();
+    let mut weights = Vec::new();
+    let mut failure = None;
+    for sample in samples {
+        let Some(Sample::Box(centre, edges)) = *sample else {
+            boxes.push(None);
+            weights.push(0.0);
+            continue;
+        };
+        let mut row: BTreeMap<Column, (Vec3, usize)> = BTreeMap::new();
+        let mut faces = || -> Result<(), IllConditioned> {
+            for edge in edges {
+                let along = edge / edge.norm_squared();
+                for side in [1.0, -1.0] {
+                    let at = centre + 0.5 * side * edge;
+                    neighbours.shape_values(at, scale, keep, &mut near, &mut phi)?;
+                    for (&c, &value) in near.iter().zip(&phi) {
+                        let e = row
+                            .entry(neighbours.source(c))
+                            .or_insert((Vec3::zeros(), c));
+                        e.0 += side * value * along;
+                    }
+                }
+            }
+            Ok(())
+        };
+        match faces() {
+            Ok(()) => {
+                boxes.push(Some(row));
+                weights.push(edges[0].dot(&edges[1].cross(&edges[2])).abs());
+            }
+            Err(e) => {
+                failure = Some(e);
+                boxes.push(None);
+                weights.push(0.0);
+            }
+        }
+    }
+    let total: f64 = weights.iter().sum();
+    if total <= 0.0 {
+        return Err(failure.unwrap_or(IllConditioned {
+            point: x,
+            neighbours: 0,
+            condition: f64::INFINITY,
+        }));
+    }
+    let mut mean: BTreeMap<Column, (Vec3, usize)> = BTreeMap::new();
+    for (row, w) in boxes.iter().zip(&weights) {
+        for (&c, &(g, candidate)) in row.iter().flatten() {
+            mean.entry(c).or_insert((Vec3::zeros(), candidate)).0 += (w / total) * g;
+        }
+    }
+    let entries: Vec<(Column, Vec3, f64, Vec3)> = mean
+        .iter()
+        .map(|(&c, &(g, candidate))| {
+            let (position, support) = neighbours.candidate(candidate);
+            let w = crate::rk::cubic_spline(support.z(x - position) / reach).0;
+            (c, g, w, position)
+        })
+        .filter(|&(_, g, w, _)| w > 0.0 || g != Vec3::zeros())
+        .collect();
+    let kernel_neighbours = mean
+        .values()
+        .filter(|&&(_, candidate)| {
+            let (position, support) = neighbours.candidate(candidate);
+            kernel(x - position, support).0 > 0.0
+        })
+        .count();
+    let own: Vec<(Column, Vec3)> = entries.iter().map(|&(c, g, _, _)| (c, g)).collect();
+    let cells = samples
+        .iter()
+        .zip(&boxes)
+        .map(|(sample, row)| match (sample, row) {
+            (None, _) => Vec::new(),
+            (Some(_), None) => own.clone(),
+            (Some(_), Some(row)) => row
+                .iter()
+                .filter(|(_, (g, _))| *g != Vec3::zeros())
+                .map(|(&c, &(g, _))| (c, g))
+                .collect(),
+        })
+        .collect();
+    Ok(((entries, cells), kernel_neighbours))
 }
 
 /// What the correction of one point needs: its columns (indices into the solve's unknowns),
