@@ -477,10 +477,15 @@ impl<'a> Frames<'a> {
             state.conversion.rebasings[self.rebasings..]
                 .iter()
                 .map(|r| {
+                    let relaxed = match r.relaxation {
+                        0.0 => String::new(),
+                        mu if mu.is_infinite() => ", left uncorrected".to_string(),
+                        mu => format!(", relaxed by {mu:.0e}"),
+                    };
                     (
                         r.time,
                         format!(
-                            "{} points re-based on the current configuration (correction: {} iterations, residual {:.1e})",
+                            "{} points re-based on the current configuration (correction: {} iterations, residual {:.1e}{relaxed})",
                             r.points, r.iterations, r.residual
                         ),
                     )

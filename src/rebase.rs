@@ -44,7 +44,9 @@
 //! target b_J needs no surface: a re-basing keeps the nodal forces of every uniform stress as
 //! the previous stencils gave them (`crate::solver`'s re-basing phase computes it). Where the
 //! previous stencils passed the Galerkin patch test (reference SCNI on a homogeneous
-//! deformation), the new ones do.
+//! deformation), the new ones do. Where meeting the target exactly would make a point row
+//! steeper than [`STEEPEST_ROW`] of its support length (a few re-based points at a crater's
+//! wall), the constraint is relaxed to a least-squares balance ([`correct`]).
 
 use std::collections::BTreeMap;
 
@@ -477,19 +479,44 @@ pub struct Correction {
     /// The integration constraint's largest residual after the solve, relative to the
     /// largest target entry.
     pub residual: f64,
+    /// The relaxation μ the solve took (0: the constraint held as far as it can be reached;
+    /// infinite: no correction), see [`correct`].
+    pub relaxation: f64,
 }
+
+/// The steepest point row a correction may make: its length 1/‖g‖ (the time-step length of
+/// a re-based point, [`Basis::gradient_length`]) no shorter than this share of the point's
+/// support length h (the thinnest semi-axis over c), unless the direct row is steeper
+/// already. Direct rows measured 0.5–1.8 h on the slab and the corrected rows of the crush at
+/// 600 m/s, the steepest outside small clusters, 0.24 h (`docs/decisions.md#rebase-relaxation`).
+pub const STEEPEST_ROW: f64 = 0.2;
+
+/// The relaxations μ [`correct`] tries in turn, half a decade apart, where the exact solve
+/// makes a row steeper than [`STEEPEST_ROW`]; past the last, the rows stay uncorrected.
+const RELAXATIONS: [f64; 9] = [1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 1e-1, 3e-1, 1.0];
 
 /// Corrects the point stencils of `rebuilt` so that Σ_I v_I g_IJ = b_J for every column
 /// (`target`: b, missing columns 0), keeping linear consistency (see the module docs). The
 /// part of the constraint no correction can reach (a linear field over a cluster of points,
 /// present only where the old stencils were not linearly consistent in the current
-/// positions) is left as it is. Deterministic for any number of threads.
+/// positions) is left as it is.
+///
+/// Where meeting the constraint would make a point row steeper than [`STEEPEST_ROW`] of its
+/// support length (`lengths`, one per point of `rebuilt`), as on a small cluster of re-based
+/// points at a crater's wall, where the previous rows' forces fall on columns that few
+/// re-based points reach, the constraint is relaxed: the solve takes the smallest μ of
+/// [`RELAXATIONS`] for which (A + μ D) ξ = r gives rows within the bound (D the operator's
+/// diagonal). That is the least-squares balance of the constraint's residual against the
+/// correction's size, min ‖Aξ − r‖² + μ ξᵀDξ in the operator's metric (Tikhonov). Where the
+/// exact correction is within the bound, as in every patch test, the constraint holds as
+/// before. Deterministic for any number of threads.
 pub fn correct(
     rebuilt: &mut [Rebuilt],
     target: &BTreeMap<Column, Vec3>,
     neighbours: &Neighbours,
     (reach, position): (f64, &(dyn Fn(Column) -> Vec3 + Sync)),
     keep: impl Fn(usize, usize) -> bool + Sync,
+    lengths: &[f64],
 ) -> Correction {
     reach_target(rebuilt, target, neighbours, (reach, position), keep);
     let mut index: BTreeMap<Column, usize> = BTreeMap::new();
@@ -576,7 +603,56 @@ pub fn correct(
             diagonal[c] += f.volume * w * (1.0 - w * h.dot(&(f.inverse * h)));
         }
     }
-    let (xi, iterations) = conjugate_gradients(apply, &rhs, &diagonal, scale);
+    let rows_before: Vec<f64> = rebuilt
+        .iter()
+        .map(|r| r.entries.iter().map(|e| e.1.norm_squared()).sum::<f64>())
+        .collect();
+    // The corrected point rows' squared norms for the multipliers ξ.
+    let rows_after = |xi: &[Vec3]| -> Vec<f64> {
+        rebuilt
+            .par_iter()
+            .zip(&fits)
+            .map(|(r, fit)| match fit {
+                None => r.entries.iter().map(|e| e.1.norm_squared()).sum(),
+                Some(f) => r
+                    .entries
+                    .iter()
+                    .zip(f.residual(xi))
+                    .map(|(e, d)| (e.1 + d).norm_squared())
+                    .sum(),
+            })
+            .collect()
+    };
+    // Within bounds: no corrected row steeper than the bound, or than its direct row.
+    let within = |after: &[f64]| {
+        after
+            .iter()
+            .zip(&rows_before)
+            .zip(lengths)
+            .all(|((&a, &b), &h)| a <= b.max(1.0 / (STEEPEST_ROW * h).powi(2)))
+    };
+    let mut relaxation = 0.0;
+    let (mut xi, mut iterations) = conjugate_gradients(apply, &rhs, &diagonal, scale);
+    let mut ladder = RELAXATIONS.iter();
+    while !within(&rows_after(&xi)) {
+        let Some(&mu) = ladder.next() else {
+            relaxation = f64::INFINITY;
+            xi = vec![Vec3::zeros(); n];
+            break;
+        };
+        relaxation = mu;
+        let shifted = |x: &[Vec3]| -> Vec<Vec3> {
+            let mut out = apply(x);
+            for ((o, x), d) in out.iter_mut().zip(x).zip(&diagonal) {
+                *o += mu * d * x;
+            }
+            out
+        };
+        let shifted_diagonal: Vec<f64> = diagonal.iter().map(|d| d * (1.0 + mu)).collect();
+        let (next, more) = conjugate_gradients(shifted, &rhs, &shifted_diagonal, scale);
+        xi = next;
+        iterations += more;
+    }
     let residual = {
         let k = apply(&xi);
         let worst = k
@@ -600,6 +676,7 @@ pub fn correct(
     Correction {
         iterations,
         residual,
+        relaxation,
     }
 }
 

@@ -172,15 +172,28 @@ pub struct RunSummary {
     /// Coupled runs: triggers fired, and the fractions of points with R = 1 and with R > 0
     /// at the end.
     pub conversions: Option<(usize, f64, f64)>,
-    /// Runs with re-basing: the steps that re-based points, the point resets in all and the
-    /// wall time they took (s).
-    pub rebasing: Option<(usize, usize, f64)>,
+    /// Runs with re-basing: how often and at what cost.
+    pub rebasing: Option<RebasingSummary>,
     /// Runs with fracture criteria: what broke, and the fragment table.
     pub fracture: Option<FractureSummary>,
     /// Every rigid projectile's tip position (m) and speed along its axis (m/s) at the end.
     pub projectiles: Vec<crate::bc::ProjectileMotion>,
     /// With `--vtu`: the `.pvd` collection and the frames exported.
     pub export: Option<(PathBuf, usize)>,
+}
+
+/// The re-basings of a run.
+#[derive(Clone, Copy, Debug)]
+pub struct RebasingSummary {
+    /// The steps that re-based points.
+    pub steps: usize,
+    /// The point resets in all.
+    pub resets: usize,
+    /// The wall time they took (s).
+    pub seconds: f64,
+    /// The steps whose integration-constraint correction was relaxed to keep the rows within
+    /// [`crate::rebase::STEEPEST_ROW`].
+    pub relaxed: usize,
 }
 
 /// What broke in a run with fracture criteria.
@@ -547,11 +560,12 @@ fn summary(
             .filter(|rk| rk.rebase_strain.is_some())
             .map(|_| {
                 let r = &state.conversion.rebasings;
-                (
-                    r.len(),
-                    r.iter().map(|r| r.points).sum(),
-                    r.iter().map(|r| r.seconds).sum(),
-                )
+                RebasingSummary {
+                    steps: r.len(),
+                    resets: r.iter().map(|r| r.points).sum(),
+                    seconds: r.iter().map(|r| r.seconds).sum(),
+                    relaxed: r.iter().filter(|r| r.relaxation > 0.0).count(),
+                }
             }),
         outcome: run.outcome,
     }
@@ -710,15 +724,22 @@ impl std::fmt::Display for RunSummary {
                 100.0 * partial
             )?;
         }
-        if let Some((steps, points, seconds)) = s.rebasing {
-            write!(f, "  re-basing: {steps} steps, {points} point resets")?;
-            if points > 0 {
+        if let Some(r) = s.rebasing {
+            write!(
+                f,
+                "  re-basing: {} steps, {} point resets",
+                r.steps, r.resets
+            )?;
+            if r.resets > 0 {
                 write!(
                     f,
                     ", {:.1} µs per point rebuilt, {:.1} % of the wall time",
-                    1e6 * seconds / points as f64,
-                    100.0 * seconds / s.wall_seconds.max(f64::MIN_POSITIVE)
+                    1e6 * r.seconds / r.resets as f64,
+                    100.0 * r.seconds / s.wall_seconds.max(f64::MIN_POSITIVE)
                 )?;
+            }
+            if r.relaxed > 0 {
+                write!(f, "; {} with the constraint relaxed", r.relaxed)?;
             }
             writeln!(f)?;
         }

@@ -52,7 +52,7 @@ fn converted(state: &State) -> Vec<usize> {
 /// A), a uniform stress and no stabilization stress (1e-10 relative), and the nodal forces of that uniform stress are those the model's
 /// stencils before the reset give, Λ⁻ᵀ P ∮ Φ_J N dA (P the first Piola–Kirchhoff stress, Φ
 /// the model's functions in the reference configuration, Λ the map before the reset), to
-/// 1e-10 of the largest.
+/// 1e-10 of the largest; the correction met its constraint without relaxing it.
 fn assert_patch_tests_after_reset(model: &Model, label: &str) {
     let f_h = stretch_and_shear();
     let mut state = deformed(model, f_h);
@@ -61,6 +61,8 @@ fn assert_patch_tests_after_reset(model: &Model, label: &str) {
     state.rebase(model, &points).unwrap();
     let stencils = state.approximation.stencils.as_ref().unwrap();
     assert!(points.iter().all(|&i| stencils.basis(i).is_some()));
+    let relaxation = state.conversion.rebasings.last().unwrap().relaxation;
+    assert_eq!(relaxation, 0.0, "{label}: the constraint was relaxed");
     let a = 100.0 * small_gradient();
     for i in 0..model.points() {
         let u = a * state.motion.x[i];
@@ -446,7 +448,12 @@ fn the_rebased_rk_taylor_bar_completes_and_records_its_resets() {
         "{:?}",
         s.outcome
     );
-    let (steps, resets, seconds) = s.rebasing.unwrap();
+    let kcview::run::RebasingSummary {
+        steps,
+        resets,
+        seconds,
+        ..
+    } = s.rebasing.unwrap();
     println!(
         "re-based: {steps} re-basing steps, {resets} point resets, {:.1} µs per point",
         1e6 * seconds / resets as f64
@@ -482,4 +489,58 @@ fn the_rebased_rk_taylor_bar_completes_and_records_its_resets() {
         last.fields["resets"].iter().all(|&r| r >= 1.0),
         "every point of the rod is re-based"
     );
+}
+
+/// On the coarse slab struck at 749 m/s (coupled, re-based), the points re-based at the
+/// crater's wall are few at a time, and meeting the integration constraint exactly there made
+/// their point rows up to 30 times steeper than their supports (1/‖g‖ down to 0.03 h, and the
+/// time step with it, `docs/decisions.md#rebase-relaxation`). The correction relaxes the
+/// constraint where it would make a row steeper than 1/([`STEEPEST_ROW`] h): by 0.2 ms some
+/// re-basing has been relaxed, and every re-based point's rows, point and sub-cells, act over
+/// at least [`STEEPEST_ROW`] of its support length h.
+///
+/// [`STEEPEST_ROW`]: kcview::rebase::STEEPEST_ROW
+#[test]
+fn rebased_rows_at_a_crater_wall_stay_within_the_steepest_row() {
+    let sets: Vec<String> = [
+        "mesh.divisions=[12,12,15]",
+        "solver.rebase=true",
+        "condition.2.velocity=[0.0,0.0,-749.0]",
+        "end_time=2e-4",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let loaded = kcview::scenario::load("slab-perforation", &sets).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let (outcome, _) = run_to_end(&loaded, &model, &mut state, |_| {});
+    assert!(
+        matches!(outcome, kcview::run::Outcome::Completed),
+        "{outcome:?}"
+    );
+    let rebasings = &state.conversion.rebasings;
+    let relaxed = rebasings.iter().filter(|r| r.relaxation > 0.0).count();
+    println!("{} re-basings, {relaxed} relaxed", rebasings.len());
+    assert!(relaxed > 0, "no re-basing was relaxed");
+    let c = model.rk.as_ref().unwrap().normalized_support;
+    let bases = state
+        .approximation
+        .stencils
+        .as_ref()
+        .unwrap()
+        .bases
+        .as_ref();
+    let mut checked = 0;
+    for (i, basis) in bases.unwrap().iter().enumerate() {
+        if let Some(b) = basis {
+            let h = b.support.thinnest / c;
+            assert!(
+                b.gradient_length >= kcview::rebase::STEEPEST_ROW * h * (1.0 - 1e-12),
+                "point {i}: 1/‖g‖ = {:.3} h",
+                b.gradient_length / h
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 0);
 }

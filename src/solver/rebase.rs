@@ -161,8 +161,18 @@ pub(super) fn rebase(
         r.compose(|j| (map.row(j), map.row_images(j)), position);
     });
     let keep = |i: usize, j: usize| links.is_none_or(|l| l.linked(i, j));
-    let correction =
-        crate::rebase::correct(&mut rebuilt, &target, &neighbours, (reach, &position), keep);
+    let lengths: Vec<f64> = rebuilt
+        .iter()
+        .map(|r| supports[r.point].thinnest / rk.normalized_support)
+        .collect();
+    let correction = crate::rebase::correct(
+        &mut rebuilt,
+        &target,
+        &neighbours,
+        (reach, &position),
+        keep,
+        &lengths,
+    );
     let n = model.points();
     let ni = &mut stencils.integration;
     let split = |row: &mut dyn Iterator<Item = (Column, Vec3)>| {
@@ -252,6 +262,7 @@ pub(super) fn rebase(
         points: points.len(),
         iterations: correction.iterations,
         residual: correction.residual,
+        relaxation: correction.relaxation,
         seconds: started.elapsed().as_secs_f64(),
     });
     Ok(())

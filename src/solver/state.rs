@@ -118,6 +118,9 @@ pub struct Rebasing {
     pub iterations: usize,
     /// Its largest residual, relative to the largest target.
     pub residual: f64,
+    /// The relaxation of the constraint it took (0: none; infinite: no correction,
+    /// [`crate::rebase::correct`]).
+    pub relaxation: f64,
     /// The wall time it took (s): what a reset costs, reported, never used.
     pub seconds: f64,
 }
