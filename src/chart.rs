@@ -166,9 +166,11 @@ where
         .label_style((FONT, 15))
         .axis_desc_style((FONT, 17));
     if !panel.y_names.is_empty() {
-        // Ticks every half row from 0.5 to n + 1.5: the whole rows carry the names.
+        // Ticks every half row from 0.5 to n + 1.5: the whole rows carry the names. The names
+        // leave the plot a third less width, so it has fewer x labels, or they run together.
         mesh.y_labels(2 * panel.y_names.len() + 3)
-            .y_label_formatter(&name);
+            .y_label_formatter(&name)
+            .x_labels(6);
     }
     mesh.draw().map_err(|e| e.to_string())?;
     let finite = |s: &Series| {
