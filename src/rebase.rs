@@ -487,9 +487,10 @@ pub struct Correction {
 /// The steepest point row a correction may make: its length 1/‖g‖ (the time-step length of
 /// a re-based point, [`Basis::gradient_length`]) no shorter than this share of the point's
 /// support length h (the thinnest semi-axis over c), unless the direct row is steeper
-/// already. Direct rows measured 0.5–1.8 h on the slab and the corrected rows of the crush at
-/// 600 m/s, the steepest outside small clusters, 0.24 h (`docs/decisions.md#rebase-relaxation`).
-pub const STEEPEST_ROW: f64 = 0.2;
+/// already. On the slab's own mesh, 0.05 leaves the state at 0.2 ms where the exact
+/// correction has it (whose run then collapses), and 0.2 does not
+/// (`docs/decisions.md#rebase-relaxation`).
+pub const STEEPEST_ROW: f64 = 0.05;
 
 /// The relaxations μ [`correct`] tries in turn, half a decade apart, where the exact solve
 /// makes a row steeper than [`STEEPEST_ROW`]; past the last, the rows stay uncorrected.
