@@ -13,6 +13,12 @@ use common::*;
 use kcview::rebase::Integration;
 use kcview::solver::{compute_forces, Controls, Failure, Model, State};
 
+/// The built-in scenario `name` with the overrides `sets`.
+fn built_in(name: &str, sets: &[&str]) -> kcview::scenario::Loaded {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    kcview::scenario::load(name, &sets).unwrap()
+}
+
 /// Both ways of integrating re-based points.
 const INTEGRATIONS: [Integration; 2] = [Integration::StressPoints, Integration::SmoothingDomains];
 
@@ -431,16 +437,15 @@ fn energy_balance_holds_across_resets() {
 #[test]
 fn the_rebased_rk_taylor_bar_completes_and_records_its_resets() {
     let dir = tempfile::tempdir().unwrap();
-    let sets: Vec<String> = [
-        "method=\"rk\"",
-        "mesh.radial_divisions=4",
-        "mesh.axial_divisions=40",
-        "solver.rebase=true",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let loaded = kcview::scenario::load("taylor-bar", &sets).unwrap();
+    let loaded = built_in(
+        "taylor-bar",
+        &[
+            "method=\"rk\"",
+            "mesh.radial_divisions=4",
+            "mesh.axial_divisions=40",
+            "solver.rebase=true",
+        ],
+    );
     let path = dir.path().join("rebased.rrd");
     let s = record_to(&loaded, &path);
     assert!(
@@ -502,16 +507,15 @@ fn the_rebased_rk_taylor_bar_completes_and_records_its_resets() {
 /// [`STEEPEST_ROW`]: kcview::rebase::STEEPEST_ROW
 #[test]
 fn rebased_rows_at_a_crater_wall_stay_within_the_steepest_row() {
-    let sets: Vec<String> = [
-        "mesh.divisions=[12,12,15]",
-        "solver.rebase=true",
-        "condition.2.velocity=[0.0,0.0,-749.0]",
-        "end_time=2e-4",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let loaded = kcview::scenario::load("slab-perforation", &sets).unwrap();
+    let loaded = built_in(
+        "slab-perforation",
+        &[
+            "mesh.divisions=[12,12,15]",
+            "solver.rebase=true",
+            "condition.2.velocity=[0.0,0.0,-749.0]",
+            "end_time=2e-4",
+        ],
+    );
     let (model, mut state) = loaded.build().unwrap();
     let (outcome, _) = run_to_end(&loaded, &model, &mut state, |_| {});
     assert!(
