@@ -85,7 +85,7 @@ pub struct Stencils {
     /// The transposed index over every row, or none where no force is gathered through all
     /// of them: the point rows, whose forces go through their octants or through
     /// [`NodalIntegration::point_gather`], and whose users scan them
-    /// ([`Stencils::rows_using_any`]).
+    /// ([`NodalIntegration::point_rows_using_any`]).
     pub by_node: Option<Transposed>,
 }
 
@@ -291,22 +291,6 @@ impl Stencils {
             .map(|&r| r as usize)
     }
 
-    /// Every (row, node) with the node `marked` in the row's stencil, by row and then by
-    /// entry: a scan of all the rows, for stencils without a transposed index.
-    pub fn rows_using_any(&self, marked: &[bool]) -> Vec<(usize, usize)> {
-        use rayon::prelude::*;
-        (0..self.rows())
-            .into_par_iter()
-            .flat_map_iter(|r| {
-                self.nodes[self.offsets[r]..self.offsets[r + 1]]
-                    .iter()
-                    .map(|&j| j as usize)
-                    .filter(|&j| marked[j])
-                    .map(move |j| (r, j))
-            })
-            .collect()
-    }
-
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.offsets.len() - 1
@@ -436,7 +420,9 @@ impl ImageStencils {
 pub struct NodalIntegration {
     /// V_I, reference volume of each point's nodal domain (m³).
     pub volume: Vec<f64>,
-    /// g_IJ, one row per point.
+    /// g_IJ of the points whose row is not the mean of their sub-cells' rows
+    /// ([`Self::mean_rows`]); a mean row is not stored (empty here) and
+    /// [`Self::point_row`] gives it.
     pub points: Stencils,
     /// g^k_J, one row per sub-cell, grouped by owner point.
     pub subcells: Stencils,
@@ -456,7 +442,8 @@ pub struct NodalIntegration {
     /// point integrated over its octants, FE, RK or coupled, since the octants partition its
     /// domain; false for re-based points (stress points) and free ones. Such a point's F is
     /// Σₖ (Vₖ / V_I) Fₖ, and its force tensor goes to the nodes through its sub-cells'
-    /// stencils ([`crate::solver`]), so its own row is neither applied nor gathered.
+    /// stencils ([`crate::solver`]), so its own row is neither applied nor gathered, nor
+    /// stored.
     pub mean_rows: Vec<bool>,
     /// The transposed index of the point rows that are not such means: the ones the force
     /// gather visits.
@@ -525,7 +512,7 @@ impl NodalIntegration {
         }
         let mut ni = NodalIntegration {
             volume,
-            points: Stencils::from_rows(&point_rows, n).without_index(),
+            points: Stencils::from_rows(&vec![Vec::new(); n], n).without_index(),
             subcells: Stencils::from_rows(&subcell_rows, n),
             subcell_volume,
             subcell_offsets,
@@ -535,40 +522,102 @@ impl NodalIntegration {
             mean_rows: Vec::new(),
             point_gather: Transposed::default(),
         };
-        ni.refresh_mean_rows(0..n);
+        ni.set_point_rows(point_rows.iter().enumerate().map(|(i, r)| (i, &r[..])));
         Ok(ni)
     }
 
-    /// Finds which of the points `changed` have a row that is the mean of their sub-cells'
-    /// rows ([`Self::mean_rows`]), and indexes the points that do not for the gather. Call it
-    /// with the points whose rows or volumes changed.
-    pub fn refresh_mean_rows(&mut self, changed: impl IntoIterator<Item = usize>) {
+    /// Stores the point rows `replaced` (`(point, row)`, in increasing point order), once the
+    /// points' sub-cell rows, their images and the volumes are in place: a row that is the
+    /// mean of its point's sub-cells' rows is not stored, only marked in [`Self::mean_rows`].
+    /// Then indexes the stored rows for the gather.
+    pub fn set_point_rows<'r>(
+        &mut self,
+        replaced: impl IntoIterator<Item = (usize, &'r [(usize, Vec3)])>,
+    ) {
         let n = self.volume.len();
         self.mean_rows.resize(n, false);
-        for i in changed {
-            self.mean_rows[i] = self.is_mean_row(i);
+        let replaced: Vec<(usize, &[(usize, Vec3)])> = replaced.into_iter().collect();
+        let means: Vec<bool> = replaced
+            .iter()
+            .map(|&(i, row)| self.is_mean_row(i, row))
+            .collect();
+        for (&(i, _), &mean) in replaced.iter().zip(&means) {
+            self.mean_rows[i] = mean;
         }
-        let mean_rows = &self.mean_rows;
-        self.point_gather = self.points.transposed_where(n, |i| !mean_rows[i]);
+        let stored = replaced
+            .iter()
+            .zip(&means)
+            .map(|(&(i, row), &mean)| (i, if mean { &[][..] } else { row }));
+        self.points = self.points.with_rows_replaced(stored, n);
+        self.point_gather = self.points.transposed_where(n, |_| true);
     }
 
-    /// Whether point i's row is the volume-weighted mean of its living sub-cells' rows.
-    fn is_mean_row(&self, i: usize) -> bool {
-        let no_images = |images: &Option<ImageStencils>, row: usize| {
-            images
-                .as_ref()
-                .is_none_or(|s| s.stencils.offsets[row] == s.stencils.offsets[row + 1])
-        };
-        let volume = self.volume[i];
-        let cells = self.subcell_offsets[i]..self.subcell_offsets[i + 1];
-        if volume == 0.0
-            || !no_images(&self.point_images, i)
-            || cells.clone().any(|k| !no_images(&self.subcell_images, k))
-        {
-            return false;
+    /// Point i's row g_IJ, by node: the stored one, or for a mean row Σₖ (Vₖ / V_I) g^k_J over
+    /// its living sub-cells.
+    pub fn point_row(&self, i: usize) -> Vec<(usize, Vec3)> {
+        if self.mean_rows[i] {
+            let mut row = self.mean_of_subcells(i);
+            row.sort_by_key(|e| e.0);
+            row
+        } else {
+            self.points.row(i).collect()
         }
+    }
+
+    /// The nodes of point i's row: the stored row's in its order, or for a mean row those of
+    /// its living sub-cells, sorted.
+    pub fn point_nodes(&self, i: usize) -> Vec<usize> {
+        let mut nodes: Vec<usize> = self.point_entries(i).collect();
+        if self.mean_rows[i] {
+            nodes.sort_unstable();
+            nodes.dedup();
+        }
+        nodes
+    }
+
+    /// Every (point, node) with the node `marked` in the point's row ([`Self::point_nodes`]),
+    /// by point and then by node: a scan of every point.
+    pub fn point_rows_using_any(&self, marked: &[bool]) -> Vec<(usize, usize)> {
+        use rayon::prelude::*;
+        (0..self.volume.len())
+            .into_par_iter()
+            .flat_map_iter(|i| {
+                let mut hits: Vec<usize> = self.point_entries(i).filter(|&j| marked[j]).collect();
+                if self.mean_rows[i] {
+                    hits.sort_unstable();
+                    hits.dedup();
+                }
+                hits.into_iter().map(move |j| (i, j))
+            })
+            .collect()
+    }
+
+    /// The node of every entry of point i's stored row, then, for a mean row (stored empty),
+    /// of every entry of its living sub-cells' rows (repeats included).
+    fn point_entries(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+        let stored = &self.points.nodes[self.points.offsets[i]..self.points.offsets[i + 1]];
+        let cells = if self.mean_rows[i] {
+            self.subcell_offsets[i]..self.subcell_offsets[i + 1]
+        } else {
+            0..0
+        };
+        let s = &self.subcells;
+        stored
+            .iter()
+            .chain(
+                cells
+                    .filter(|&k| self.subcell_volume[k] != 0.0)
+                    .flat_map(move |k| &s.nodes[s.offsets[k]..s.offsets[k + 1]]),
+            )
+            .map(|&j| j as usize)
+    }
+
+    /// Σₖ (Vₖ / V_I) g^k_J over point i's living sub-cells, in the order the nodes first
+    /// appear.
+    fn mean_of_subcells(&self, i: usize) -> Vec<(usize, Vec3)> {
+        let volume = self.volume[i];
         let mut mean: Vec<(usize, Vec3)> = Vec::with_capacity(27);
-        for k in cells {
+        for k in self.subcell_offsets[i]..self.subcell_offsets[i + 1] {
             let w = self.subcell_volume[k] / volume;
             if w == 0.0 {
                 continue;
@@ -580,7 +629,24 @@ impl NodalIntegration {
                 }
             }
         }
-        let row: Vec<(usize, Vec3)> = self.points.row(i).collect();
+        mean
+    }
+
+    /// Whether `row`, point i's, is the volume-weighted mean of its living sub-cells' rows.
+    fn is_mean_row(&self, i: usize, row: &[(usize, Vec3)]) -> bool {
+        let no_images = |images: &Option<ImageStencils>, row: usize| {
+            images
+                .as_ref()
+                .is_none_or(|s| s.stencils.offsets[row] == s.stencils.offsets[row + 1])
+        };
+        let cells = self.subcell_offsets[i]..self.subcell_offsets[i + 1];
+        if self.volume[i] == 0.0
+            || !no_images(&self.point_images, i)
+            || cells.clone().any(|k| !no_images(&self.subcell_images, k))
+        {
+            return false;
+        }
+        let mean = self.mean_of_subcells(i);
         let scale = row.iter().map(|(_, g)| g.norm()).fold(0.0, f64::max);
         let matches = |j: usize, g: Vec3| {
             let own = row
@@ -594,6 +660,16 @@ impl NodalIntegration {
             && row
                 .iter()
                 .all(|&(j, _)| mean.iter().any(|(m, _)| *m == j) || matches(j, Vec3::zeros()))
+    }
+
+    /// Stores every point's row and gathers through all of them, none a mean: the operator the
+    /// octant gather stands for, spelled out (for checking that the two agree).
+    pub fn store_point_rows(&mut self) {
+        let n = self.volume.len();
+        let rows: Vec<Vec<(usize, Vec3)>> = (0..n).map(|i| self.point_row(i)).collect();
+        self.points = Stencils::from_rows(&rows, n).without_index();
+        self.mean_rows = vec![false; n];
+        self.point_gather = self.points.transposed_where(n, |_| true);
     }
 }
 
@@ -627,13 +703,20 @@ mod tests {
         let a = crate::Mat3::new(1.0, 0.2, -0.3, 0.4, 0.9, 0.1, -0.2, 0.3, 1.1);
         let x: Vec<Vec3> = mesh.nodes.iter().map(|p| a * p).collect();
         for i in 0..mesh.nodes.len() {
-            assert!((ni.points.gradient(i, &x) - a).norm() < 1e-12);
+            let f: crate::Mat3 = ni
+                .point_row(i)
+                .iter()
+                .map(|&(j, g)| x[j] * g.transpose())
+                .sum();
+            assert!((f - a).norm() < 1e-12);
         }
         for k in 0..ni.subcells.rows() {
             assert!((ni.subcells.gradient(k, &x) - a).norm() < 1e-12);
         }
-        // Every FE point's row is the mean of its octants' rows, so the gather visits none.
+        // Every FE point's row is the mean of its octants' rows, so the gather visits none and
+        // none is stored.
         assert!(ni.mean_rows.iter().all(|&m| m));
         assert!(ni.point_gather.rows.is_empty());
+        assert!(ni.points.nodes.is_empty());
     }
 }

@@ -821,7 +821,8 @@ pub struct BenchResult {
     pub points: usize,
     /// Seconds to build the model and the initial state (stencils, RK map) of each repetition.
     pub build_seconds: Vec<f64>,
-    /// Memory of the model's and the state's arrays per node (bytes).
+    /// Memory of the model's and the state's arrays per node at the end of the run, after its
+    /// conversions and resets (bytes).
     pub bytes_per_node: f64,
 }
 
@@ -876,10 +877,10 @@ pub fn bench(
             let start = Instant::now();
             let (model, mut state) = pool.install(|| loaded.build())?;
             result.build_seconds.push(start.elapsed().as_secs_f64());
-            result.bytes_per_node = (model.bytes() + state.bytes()) as f64 / model.points() as f64;
             let start = Instant::now();
             pool.install(|| drive(&model, &mut state, &schedule, &stop, None, |_| {}));
             let seconds = start.elapsed().as_secs_f64();
+            result.bytes_per_node = (model.bytes() + state.bytes()) as f64 / model.points() as f64;
             result.steps = state.clock.step;
             result.points = model.points();
             result

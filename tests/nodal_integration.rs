@@ -301,8 +301,7 @@ fn the_point_row_through_its_octants_is_the_same_operator() {
         ni.mean_rows.iter().all(|&m| m),
         "every FE point is a mean of its octants"
     );
-    ni.mean_rows.iter_mut().for_each(|m| *m = false);
-    ni.point_gather = ni.points.transposed_where(ni.volume.len(), |_| true);
+    ni.store_point_rows();
     let mut again = state.clone();
     for _ in 0..3 {
         kcview::solver::step(&model, &mut state).unwrap();

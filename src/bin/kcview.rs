@@ -481,7 +481,7 @@ fn bench(
                 samples.join(", ")
             );
             println!(
-                "    model build (stencils, RK map, initial state) {:.3} s median; {:.0} bytes per node in the model's and state's arrays",
+                "    model build (stencils, RK map, initial state) {:.3} s median; {:.0} bytes per node in the model's and state's arrays at the end",
                 r.median_build(),
                 r.bytes_per_node
             );

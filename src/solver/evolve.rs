@@ -72,11 +72,7 @@ pub(super) fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> 
                 .iter()
                 .flat_map(move |im| im.stencils.rows_using(k))
         });
-        let direct = ni
-            .points
-            .rows_using_any(&marked)
-            .into_iter()
-            .map(|(r, _)| r);
+        let direct = ni.point_rows_using_any(&marked).into_iter().map(|(r, _)| r);
         for r in direct.chain(images) {
             if stencils.basis(r).is_some() {
                 rebased[r] = true;
@@ -285,7 +281,7 @@ fn break_links(model: &Model, state: &mut State) -> Vec<usize> {
     let using = if broken.is_empty() {
         Vec::new()
     } else {
-        ni.points.rows_using_any(&is_broken)
+        ni.point_rows_using_any(&is_broken)
     };
     if let Some(rk) = &model.rk {
         let crossing = crossing_links(model, rk, &adjacent, fracture, ni, coupling, &using);
@@ -501,12 +497,9 @@ fn crossing_links(
             .iter()
             .any(|&(e, _)| fracture.alive[e] && model.mesh.hexes[e].contains(&j))
     };
-    let rows = &ni.points;
     using
         .par_iter()
-        .flat_map_iter(|&(i, k)| {
-            (rows.offsets[i]..rows.offsets[i + 1]).map(move |e| (k, i, rows.nodes[e] as usize))
-        })
+        .flat_map_iter(|&(i, k)| ni.point_nodes(i).into_iter().map(move |j| (k, i, j)))
         .filter(|&(k, i, j)| {
             i < j
                 && k != i

@@ -205,10 +205,6 @@ pub(super) fn rebase(
             ni.subcell_volume[ni.subcell_offsets[*i] + slot] = volume * fraction;
         }
     }
-    ni.points = ni.points.with_rows_replaced(
-        points.iter().zip(&point_rows).map(|(&i, r)| (i, &r.0[..])),
-        n,
-    );
     let offsets = ni.subcell_offsets.clone();
     let offsets = &offsets;
     ni.subcells = ni.subcells.with_rows_replaced(
@@ -240,7 +236,7 @@ pub(super) fn rebase(
             n,
         );
     }
-    ni.refresh_mean_rows(points.iter().copied());
+    ni.set_point_rows(points.iter().zip(&point_rows).map(|(&i, r)| (i, &r.0[..])));
     let bases = stencils.bases.get_or_insert_with(|| vec![None; n]);
     for r in &rebuilt {
         let (i, f) = (r.point, work[r.point].def_grad);
@@ -282,7 +278,7 @@ fn integration_target(
     let mut target: BTreeMap<Column, Vec3> = BTreeMap::new();
     for &i in points {
         let t = ni.volume[i] * crate::fe::cofactor(&stencils.relative(i, &work[i].def_grad));
-        for (j, g) in ni.points.row(i) {
+        for (j, g) in ni.point_row(i) {
             *target.entry((j, 0)).or_insert_with(Vec3::zeros) += t * g;
         }
         if let Some(images) = &ni.point_images {

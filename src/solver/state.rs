@@ -439,20 +439,17 @@ impl State {
     /// The fragments of the body now ([`crate::fracture`]).
     pub fn fragments(&self, model: &Model) -> crate::fracture::Fragments {
         let ni = self.approximation.integration(model);
-        fn links_of(
-            rows: &crate::nodal_integration::Stencils,
-        ) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let point_links =
+            (0..model.points()).flat_map(|i| ni.point_nodes(i).into_iter().map(move |j| (i, j)));
+        // A link to a mirror image joins the point to the image's node: the model holds each
+        // piece once, with its mirror images.
+        let image_links = ni.point_images.iter().flat_map(|images| {
+            let rows = &images.stencils;
             (0..rows.rows()).flat_map(move |i| {
                 (rows.offsets[i]..rows.offsets[i + 1]).map(move |e| (i, rows.nodes[e] as usize))
             })
-        }
-        // A link to a mirror image joins the point to the image's node: the model holds each
-        // piece once, with its mirror images.
-        let stencil_links = links_of(&ni.points).chain(
-            ni.point_images
-                .iter()
-                .flat_map(|images| links_of(&images.stencils)),
-        );
+        });
+        let stencil_links = point_links.chain(image_links);
         let map_links = self.approximation.rk_map().into_iter().flat_map(|rk| {
             (0..rk.rows()).flat_map(move |k| {
                 rk.row(k)

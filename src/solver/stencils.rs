@@ -122,9 +122,6 @@ impl LiveStencils {
             unchanged,
         )?;
         let n = mesh.nodes.len();
-        ni.points = ni
-            .points
-            .with_rows_replaced(points.iter().zip(&rows).map(|(&i, r)| (i, &r.point[..])), n);
         let offsets = &ni.subcell_offsets;
         ni.subcells = ni.subcells.with_rows_replaced(
             points.iter().zip(&rows).flat_map(|(&i, r)| {
@@ -160,7 +157,7 @@ impl LiveStencils {
                 n,
             );
         }
-        ni.refresh_mean_rows(points.iter().copied());
+        ni.set_point_rows(points.iter().zip(&rows).map(|(&i, r)| (i, &r.point[..])));
         if self.rk.is_none() && nodes.iter().all(|&k| coupling[k] == 0.0) {
             return Ok(());
         }
