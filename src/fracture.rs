@@ -240,6 +240,12 @@ impl FractureState {
     pub fn cut_count(&self) -> usize {
         self.cut.len()
     }
+
+    /// The links cut by stretching or by the visibility criterion, as (smaller, larger) point
+    /// index, in increasing order.
+    pub fn cut_links(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.cut.iter().map(|&(a, b)| (a as usize, b as usize))
+    }
 }
 
 fn pair(i: usize, j: usize) -> (u32, u32) {

@@ -291,3 +291,71 @@ fn a_body_of_free_debris_keeps_its_step() {
         );
     }
 }
+
+/// The coarse slab of `slab-perforation` (12 × 12 × 15, coupled) struck along −z, and the same
+/// slab turned so that it is struck along −x: (x, y, z) → (z, x, y), the thickness along x and
+/// the symmetry planes normal to y and z. To 0.15 ms (93 steps) the same points fail and the
+/// visibility criterion cuts the same links, each point matched by its turned reference
+/// position (to 1 µm). A link used to be tested only from its lower-numbered end, so the turned
+/// slab, numbered otherwise, cut 61 links against 55.
+#[test]
+fn failure_and_cut_links_do_not_depend_on_the_orientation() {
+    let run = |overrides: &[&str]| {
+        let mut all = vec!["end_time=0.15e-3".to_string()];
+        all.extend(overrides.iter().map(|s| s.to_string()));
+        let loaded = scenario::load("slab-perforation", &all).unwrap();
+        let (model, mut state) = loaded.build().unwrap();
+        let (outcome, _) = run_to_end(&loaded, &model, &mut state, |_| {});
+        assert!(
+            matches!(outcome, Outcome::Completed),
+            "{overrides:?}: {outcome:?}"
+        );
+        (model, state)
+    };
+    let along_z = run(&["mesh.divisions=[12,12,15]"]);
+    let along_x = run(&[
+        "mesh.size=[0.178,0.305,0.305]",
+        "mesh.divisions=[15,12,12]",
+        "mesh.grading=[1.0,5.0,5.0]",
+        "condition.0.axis=\"y\"",
+        "condition.1.axis=\"z\"",
+        "condition.2.tip=[0.1781,0.0,0.0]",
+        "condition.2.velocity=[-750.0,0.0,0.0]",
+    ]);
+    // A point's key: its reference position in the frame of the slab struck along −x, in µm.
+    let key = |p: Vec3| [p.x, p.y, p.z].map(|c| (c * 1e6).round() as i64);
+    let keys = |(model, _): &(Model, State), turn: bool| -> Vec<[i64; 3]> {
+        model
+            .mesh
+            .nodes
+            .iter()
+            .map(|p| key(if turn { Vec3::new(p.z, p.x, p.y) } else { *p }))
+            .collect()
+    };
+    let (z_keys, x_keys) = (keys(&along_z, true), keys(&along_x, false));
+    let failed = |(_, state): &(Model, State), keys: &[[i64; 3]]| {
+        let fracture = state.fracture.as_ref().unwrap();
+        let mut set: Vec<[i64; 3]> = (0..keys.len())
+            .filter(|&i| fracture.failed[i])
+            .map(|i| keys[i])
+            .collect();
+        set.sort_unstable();
+        set
+    };
+    let cut = |(_, state): &(Model, State), keys: &[[i64; 3]]| {
+        let fracture = state.fracture.as_ref().unwrap();
+        let mut set: Vec<([i64; 3], [i64; 3])> = fracture
+            .cut_links()
+            .map(|(i, j)| (keys[i].min(keys[j]), keys[i].max(keys[j])))
+            .collect();
+        set.sort_unstable();
+        set
+    };
+    let (z_failed, x_failed) = (failed(&along_z, &z_keys), failed(&along_x, &x_keys));
+    assert!(!z_failed.is_empty());
+    assert_eq!(z_failed, x_failed, "failed points");
+    let (z_cut, x_cut) = (cut(&along_z, &z_keys), cut(&along_x, &x_keys));
+    assert!(!z_cut.is_empty());
+    assert_eq!(z_cut.len(), x_cut.len(), "cut links");
+    assert_eq!(z_cut, x_cut, "cut links");
+}

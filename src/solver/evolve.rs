@@ -480,7 +480,8 @@ fn kill_elements(
 
 /// The visibility criterion: the linked pairs of points (one of them with R > 0, no living
 /// element shared) of the point rows in `using` (each row that uses a broken point, with that
-/// point) whose segment passes through that broken point.
+/// point) whose segment passes through that broken point: each pair once, (i, j) with i < j,
+/// sorted.
 fn crossing_links(
     model: &Model,
     rk: &RkSpace,
@@ -497,9 +498,15 @@ fn crossing_links(
             .iter()
             .any(|&(e, _)| fracture.alive[e] && model.mesh.hexes[e].contains(&j))
     };
-    using
+    // Each link (i, j) is taken with i < j, whichever of its ends uses the broken point, so
+    // that whether it is cut does not depend on the nodes' numbering.
+    let mut crossing: Vec<(usize, usize)> = using
         .par_iter()
-        .flat_map_iter(|&(i, k)| ni.point_nodes(i).into_iter().map(move |j| (k, i, j)))
+        .flat_map_iter(|&(i, k)| {
+            ni.point_nodes(i)
+                .into_iter()
+                .map(move |j| (k, i.min(j), i.max(j)))
+        })
         .filter(|&(k, i, j)| {
             i < j
                 && k != i
@@ -516,7 +523,10 @@ fn crossing_links(
                 )
         })
         .map(|(_, i, j)| (i, j))
-        .collect()
+        .collect();
+    crossing.sort_unstable();
+    crossing.dedup();
+    crossing
 }
 
 /// Crack tracking ([`crate::fracture`]): of the points about to fail (or erode), those whose
