@@ -359,3 +359,63 @@ fn failure_and_cut_links_do_not_depend_on_the_orientation() {
     assert_eq!(z_cut.len(), x_cut.len(), "cut links");
     assert_eq!(z_cut, x_cut, "cut links");
 }
+
+/// `bar-pull-apart` in fe along x (the scene) and turned to lie along z, (x, y, z) → (y, z, x):
+/// the same steps, and the same points fail at the same times (to 1e-12 s), matched by their
+/// turned reference positions. In the halves' rigid motion tr D is round-off, and its sign used
+/// to switch the bulk viscosity's linear term in the time step on and off; along z the first
+/// failure came at 1.7734 µs against 1.7781 µs along x.
+#[test]
+fn the_bar_pulled_apart_along_z_is_the_bar_along_x() {
+    let run = |overrides: &[&str]| {
+        let mut all = vec!["method=\"fe\"".to_string()];
+        all.extend(overrides.iter().map(|s| s.to_string()));
+        let loaded = scenario::load("bar-pull-apart", &all).unwrap();
+        let (model, mut state) = loaded.build().unwrap();
+        let (outcome, _) = run_to_end(&loaded, &model, &mut state, |_| {});
+        assert_eq!(outcome, Outcome::Completed, "{overrides:?}");
+        (model, state)
+    };
+    let along_x = run(&[]);
+    let along_z = run(&[
+        "mesh.origin=[-1e-3,-1e-3,-10e-3]",
+        "mesh.size=[2e-3,2e-3,20e-3]",
+        "mesh.divisions=[4,4,40]",
+        "condition.0.velocity=[0.0,0.0,-60.0]",
+        "condition.0.nodes={min=[-1.0,-1.0,-1.0],max=[1.0,1.0,-0.25e-3]}",
+        "condition.1.velocity=[0.0,0.0,60.0]",
+        "condition.1.nodes={min=[-1.0,-1.0,0.25e-3],max=[1.0,1.0,1.0]}",
+    ]);
+    assert_eq!(along_x.1.clock.step, along_z.1.clock.step, "steps");
+    // Each failure: its time and its point's reference position in the frame along x, in µm.
+    let failures = |(model, state): &(Model, State), turn: bool| {
+        let mut list: Vec<(f64, [i64; 3])> = state
+            .fracture
+            .as_ref()
+            .unwrap()
+            .events
+            .iter()
+            .filter(|e| e.kind == kcview::fracture::BreakKind::Failed)
+            .map(|e| {
+                let p = model.mesh.nodes[e.point];
+                let p = if turn { Vec3::new(p.z, p.x, p.y) } else { p };
+                (e.time, [p.x, p.y, p.z].map(|c| (c * 1e6).round() as i64))
+            })
+            .collect();
+        list.sort_by_key(|e| e.1);
+        list
+    };
+    let (x_failures, z_failures) = (failures(&along_x, false), failures(&along_z, true));
+    assert!(!x_failures.is_empty());
+    assert_eq!(x_failures.len(), z_failures.len(), "failures");
+    for (a, b) in x_failures.iter().zip(&z_failures) {
+        assert_eq!(a.1, b.1, "failed point");
+        assert!(
+            (a.0 - b.0).abs() <= 1e-12,
+            "point at {:?} µm: {:e} s against {:e} s",
+            a.1,
+            a.0,
+            b.0
+        );
+    }
+}
