@@ -197,3 +197,78 @@ material = "block"
         assert!(nodes < 1e-9, "{method}, {kind}: nodes {nodes:e}");
     }
 }
+
+/// A slab of `slab-perforation`'s concrete, 0.2 × 0.2 × 0.178 m, struck head on by its
+/// projectile at 750 m/s to 0.2 ms, in fe and coupled mode with the scene's failure, erosion
+/// and conversion: the quarter (8 × 8 × 10 elements, symmetry planes x = 0 and y = 0, a
+/// quarter of the projectile's mass) and the whole slab on the same nodes (16 × 16 × 10, no
+/// symmetry conditions). The projectile's speed agrees to 1e-9, the quarter's failed points are
+/// the whole slab's on the same nodes, and every node of the quarter is where the same node of
+/// the whole slab is to 1e-9 of the largest displacement.
+#[test]
+fn a_quarter_slab_is_the_whole_slab() {
+    let projectile = |mass: f64| {
+        format!(
+            "{{type=\"rigid-projectile\", nose=\"ogive\", crh=3.0, radius=12.7e-3, \
+             length=143.7e-3, mass={mass}, tip=[0.0, 0.0, 0.1781], velocity=[0.0, 0.0, -750.0]}}"
+        )
+    };
+    for method in ["fe", "coupled"] {
+        let common = [
+            format!("method=\"{method}\""),
+            "end_time=0.2e-3".to_string(),
+            "mesh.grading=[1.0, 1.0, 1.0]".to_string(),
+        ];
+        let mut quarter = common.to_vec();
+        quarter.extend([
+            "mesh.size=[0.1, 0.1, 0.178]".to_string(),
+            "mesh.divisions=[8, 8, 10]".to_string(),
+            format!(
+                "condition=[{{type=\"symmetry\", axis=\"x\"}}, {{type=\"symmetry\", axis=\"y\"}}, {}]",
+                projectile(0.125)
+            ),
+        ]);
+        let mut whole = common.to_vec();
+        whole.extend([
+            "mesh.origin=[-0.1, -0.1, 0.0]".to_string(),
+            "mesh.size=[0.2, 0.2, 0.178]".to_string(),
+            "mesh.divisions=[16, 16, 10]".to_string(),
+            format!("condition=[{}]", projectile(0.5)),
+        ]);
+        let (qm, qs) = run(&scenario::load("slab-perforation", &quarter).unwrap());
+        let (wm, ws) = run(&scenario::load("slab-perforation", &whole).unwrap());
+        let (q_speed, w_speed) = (
+            qs.contact.projectiles[0].speed,
+            ws.contact.projectiles[0].speed,
+        );
+        let nodes = part_against_whole((&qm, &qs), (&wm, &ws));
+        let key = |x: &Vec3| [x.x, x.y, x.z].map(|c| (c * 1e9).round() as i64);
+        let whole_failed: HashMap<[i64; 3], bool> = wm
+            .mesh
+            .nodes
+            .iter()
+            .zip(&ws.fracture.as_ref().unwrap().failed)
+            .map(|(x, &f)| (key(x), f))
+            .collect();
+        let q_failed = &qs.fracture.as_ref().unwrap().failed;
+        let failed = q_failed.iter().filter(|&&f| f).count();
+        let mismatched = qm
+            .mesh
+            .nodes
+            .iter()
+            .zip(q_failed)
+            .filter(|(x, &f)| whole_failed[&key(x)] != f)
+            .count();
+        println!(
+            "{method}: speed {q_speed} against {w_speed} m/s, {failed} failed, \
+             {mismatched} mismatched, nodes {nodes:.1e}"
+        );
+        assert!(failed > 0, "{method}: no point failed");
+        assert!(
+            (q_speed / w_speed - 1.0).abs() < 1e-9,
+            "{method}: speed {q_speed} against {w_speed}"
+        );
+        assert_eq!(mismatched, 0, "{method}: failed points");
+        assert!(nodes < 1e-9, "{method}: nodes {nodes:e}");
+    }
+}
