@@ -1,8 +1,8 @@
 //! The stable time step.
 //!
-//! Δt = s · min_e L_e / (Q + √(Q² + c²)), Q = C_L c + C_Q L_e |tr D| in compression and 0 in
-//! expansion (the bulk viscosity's effect, as in the LS-DYNA theory manual; compression once
-//! −tr D L_e / c passes a round-off floor, `docs/decisions.md#compression-floor`), tr D the most
+//! Δt = s · min_e L_e / (Q + √(Q² + c²)), Q = C_L c + C_Q L_e max(−tr D, 0) (the bulk
+//! viscosity's effect; the LS-DYNA theory manual takes Q = 0 in expansion, which makes the step
+//! jump with the sign of a round-off tr D, `docs/decisions.md#bulk-viscosity-step`), tr D the most
 //! compressive of the element's points, L_e = V_e / A_max the element's volume over its
 //! largest face, c = √((λ + 2μ)/ρ) at the current density. For a material whose stiffness
 //! changes with its state (KCC concrete, which compaction stiffens) the modulus is the one the
@@ -67,19 +67,12 @@ pub fn stable_time_step(model: &Model, state: &State) -> Result<(f64, Limiter), 
     Ok((model.controls.time_step_safety * limit.0, limit.1))
 }
 
-/// The compression rate below which the bulk viscosity leaves the step alone, as a strain per
-/// wave transit: −tr D L / c under it is round-off.
-const COMPRESSION_FLOOR: f64 = 1e-9;
-
 /// L / (Q + √(Q² + c²)): the stable step of a length L at wave speed c and rate tr D, with the
-/// bulk viscosity's Q = C_L c − C_Q L tr D in compression.
+/// bulk viscosity's Q = C_L c + C_Q L max(−tr D, 0): its linear term always, so that the step
+/// is continuous in tr D (`docs/decisions.md#bulk-viscosity-step`).
 fn wave_step(model: &Model, length: f64, c: f64, trace_d: f64) -> f64 {
     let (c_l, c_q) = (model.controls.bulk_linear, model.controls.bulk_quadratic);
-    let q = if trace_d * length < -COMPRESSION_FLOOR * c {
-        c_l * c - c_q * length * trace_d
-    } else {
-        0.0
-    };
+    let q = c_l * c + c_q * length * (-trace_d).max(0.0);
     length / (q + (q * q + c * c).sqrt())
 }
 
