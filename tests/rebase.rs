@@ -496,15 +496,17 @@ fn the_rebased_rk_taylor_bar_completes_and_records_its_resets() {
     );
 }
 
-/// On the coarse slab struck at 381 m/s (coupled, re-based), the points re-based at the
+/// On a coarse slab (14 × 14 × 18) struck at 381 m/s (coupled, re-based), the points re-based at the
 /// crater's wall are few at a time, and meeting the integration constraint exactly there made
 /// their point rows up to 30 times steeper than their supports (1/‖g‖ down to 0.03 h, and the
 /// time step with it, `docs/decisions.md#rebase-relaxation`). The correction relaxes the
 /// constraint where it would make a row steeper than 1/([`STEEPEST_ROW`] h): by 0.2 ms some
 /// re-basing has been relaxed, and every re-based point's rows, point and sub-cells, act over
-/// at least [`STEEPEST_ROW`] of its support length h. (Measured: 21 re-basings, 255 points,
+/// at least [`STEEPEST_ROW`] of its support length h. (Measured: 22 re-basings, 302 points,
 /// 2 of them relaxed. The test struck at 749 m/s until the DIF was held past its rate limits,
-/// after which no point is re-based there by 0.2 ms; at 606 and 1058 m/s none is relaxed.)
+/// after which no point is re-based there by 0.2 ms; it ran on 12 × 12 × 15 until the time
+/// step took the bulk viscosity's linear term always, after which that slab relaxes no
+/// re-basing by 0.2 ms at 301–1058 m/s, nor by 0.4 ms at 301–606 m/s.)
 ///
 /// [`STEEPEST_ROW`]: kcview::rebase::STEEPEST_ROW
 #[test]
@@ -512,7 +514,7 @@ fn rebased_rows_at_a_crater_wall_stay_within_the_steepest_row() {
     let loaded = built_in(
         "slab-perforation",
         &[
-            "mesh.divisions=[12,12,15]",
+            "mesh.divisions=[14,14,18]",
             "solver.rebase=true",
             "condition.2.velocity=[0.0,0.0,-381.0]",
             "end_time=2e-4",
