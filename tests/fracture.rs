@@ -294,14 +294,15 @@ fn a_body_of_free_debris_keeps_its_step() {
 
 /// The coarse slab of `slab-perforation` (12 × 12 × 15, coupled) struck along −z, and the same
 /// slab turned so that it is struck along −x: (x, y, z) → (z, x, y), the thickness along x and
-/// the symmetry planes normal to y and z. To 0.15 ms (93 steps) the same points fail and the
-/// visibility criterion cuts the same links, each point matched by its turned reference
-/// position (to 1 µm). A link used to be tested only from its lower-numbered end, so the turned
-/// slab, numbered otherwise, cut 61 links against 55.
+/// the symmetry planes normal to y and z. To 0.45 ms the same points fail and the visibility
+/// criterion cuts the same links, each point matched by its turned reference position (to
+/// 1 µm); measured: 124 points failed or free and 40 links cut, both ways. A link used to be
+/// tested only from its lower-numbered end, so the turned slab, numbered otherwise, cut 39
+/// links against 37 (and 61 against 55 by 0.15 ms with the time step of then).
 #[test]
 fn failure_and_cut_links_do_not_depend_on_the_orientation() {
     let run = |overrides: &[&str]| {
-        let mut all = vec!["end_time=0.15e-3".to_string()];
+        let mut all = vec!["end_time=0.45e-3".to_string()];
         all.extend(overrides.iter().map(|s| s.to_string()));
         let loaded = scenario::load("slab-perforation", &all).unwrap();
         let (model, mut state) = loaded.build().unwrap();
