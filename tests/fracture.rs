@@ -292,6 +292,27 @@ fn a_body_of_free_debris_keeps_its_step() {
     }
 }
 
+/// The built-in scenario `name` with the override `first` and then `overrides`, run to its end,
+/// which it must reach.
+fn completed(name: &str, first: &str, overrides: &[&str]) -> (Model, State) {
+    let all: Vec<String> = std::iter::once(first)
+        .chain(overrides.iter().copied())
+        .map(str::to_string)
+        .collect();
+    let loaded = scenario::load(name, &all).unwrap();
+    let (model, mut state) = loaded.build().unwrap();
+    let (outcome, _) = run_to_end(&loaded, &model, &mut state, |_| {});
+    assert_eq!(outcome, Outcome::Completed, "{name} {all:?}");
+    (model, state)
+}
+
+/// A reference position in µm, turned by (x, y, z) → (z, x, y) with `turn`: the key that matches
+/// the points of a model and of the same model turned.
+fn position_key(p: Vec3, turn: bool) -> [i64; 3] {
+    let p = if turn { Vec3::new(p.z, p.x, p.y) } else { p };
+    [p.x, p.y, p.z].map(|c| (c * 1e6).round() as i64)
+}
+
 /// The coarse slab of `slab-perforation` (12 × 12 × 15, coupled) struck along −z, and the same
 /// slab turned so that it is struck along −x: (x, y, z) → (z, x, y), the thickness along x and
 /// the symmetry planes normal to y and z. To 0.45 ms the same points fail and the visibility
@@ -301,18 +322,7 @@ fn a_body_of_free_debris_keeps_its_step() {
 /// links against 37 (and 61 against 55 by 0.15 ms with the time step of then).
 #[test]
 fn failure_and_cut_links_do_not_depend_on_the_orientation() {
-    let run = |overrides: &[&str]| {
-        let mut all = vec!["end_time=0.45e-3".to_string()];
-        all.extend(overrides.iter().map(|s| s.to_string()));
-        let loaded = scenario::load("slab-perforation", &all).unwrap();
-        let (model, mut state) = loaded.build().unwrap();
-        let (outcome, _) = run_to_end(&loaded, &model, &mut state, |_| {});
-        assert!(
-            matches!(outcome, Outcome::Completed),
-            "{overrides:?}: {outcome:?}"
-        );
-        (model, state)
-    };
+    let run = |overrides: &[&str]| completed("slab-perforation", "end_time=0.45e-3", overrides);
     let along_z = run(&["mesh.divisions=[12,12,15]"]);
     let along_x = run(&[
         "mesh.size=[0.178,0.305,0.305]",
@@ -323,14 +333,13 @@ fn failure_and_cut_links_do_not_depend_on_the_orientation() {
         "condition.2.tip=[0.1781,0.0,0.0]",
         "condition.2.velocity=[-750.0,0.0,0.0]",
     ]);
-    // A point's key: its reference position in the frame of the slab struck along −x, in µm.
-    let key = |p: Vec3| [p.x, p.y, p.z].map(|c| (c * 1e6).round() as i64);
+    // A point's key: its reference position in the frame of the slab struck along −x.
     let keys = |(model, _): &(Model, State), turn: bool| -> Vec<[i64; 3]> {
         model
             .mesh
             .nodes
             .iter()
-            .map(|p| key(if turn { Vec3::new(p.z, p.x, p.y) } else { *p }))
+            .map(|&p| position_key(p, turn))
             .collect()
     };
     let (z_keys, x_keys) = (keys(&along_z, true), keys(&along_x, false));
@@ -368,15 +377,7 @@ fn failure_and_cut_links_do_not_depend_on_the_orientation() {
 /// failure came at 1.7734 µs against 1.7781 µs along x.
 #[test]
 fn the_bar_pulled_apart_along_z_is_the_bar_along_x() {
-    let run = |overrides: &[&str]| {
-        let mut all = vec!["method=\"fe\"".to_string()];
-        all.extend(overrides.iter().map(|s| s.to_string()));
-        let loaded = scenario::load("bar-pull-apart", &all).unwrap();
-        let (model, mut state) = loaded.build().unwrap();
-        let (outcome, _) = run_to_end(&loaded, &model, &mut state, |_| {});
-        assert_eq!(outcome, Outcome::Completed, "{overrides:?}");
-        (model, state)
-    };
+    let run = |overrides: &[&str]| completed("bar-pull-apart", "method=\"fe\"", overrides);
     let along_x = run(&[]);
     let along_z = run(&[
         "mesh.origin=[-1e-3,-1e-3,-10e-3]",
@@ -397,11 +398,7 @@ fn the_bar_pulled_apart_along_z_is_the_bar_along_x() {
             .events
             .iter()
             .filter(|e| e.kind == kcview::fracture::BreakKind::Failed)
-            .map(|e| {
-                let p = model.mesh.nodes[e.point];
-                let p = if turn { Vec3::new(p.z, p.x, p.y) } else { p };
-                (e.time, [p.x, p.y, p.z].map(|c| (c * 1e6).round() as i64))
-            })
+            .map(|e| (e.time, position_key(model.mesh.nodes[e.point], turn)))
             .collect();
         list.sort_by_key(|e| e.1);
         list
