@@ -31,7 +31,9 @@
 //! near. The crack around a point is every failed point within `radius` node spacings of it
 //! (reference positions); its plane passes through their centroid, normal to their mean crack
 //! normal (the leading eigenvector of Σ n nᵀ, so n and −n count alike), and the point is on its
-//! path when it lies within `half_width` spacings of that plane. A failed point's crack normal
+//! path when it lies within `half_width` spacings of that plane (a distance at either limit to
+//! within a relative 1e-9 counts as within it, so that a tie on a regular grid is not decided
+//! by round-off). A failed point's crack normal
 //! is the direction of its largest principal stress as it fails (taken in the reference
 //! configuration, as befits the small strains of brittle cracking), so the crack runs across
 //! the largest principal stress at its tip (the maximum-hoop-stress rule of Erdogan and Sih, J.
@@ -117,7 +119,7 @@ impl Tracking {
         spacing: f64,
         cracks: impl Iterator<Item = (Vec3, Vec3)>,
     ) -> bool {
-        let radius = self.radius * spacing;
+        let radius = self.radius * spacing * (1.0 + TIE);
         let mut count = 0;
         let mut centroid = Vec3::zeros();
         let mut normals = Mat3::zeros();
@@ -131,9 +133,17 @@ impl Tracking {
         }
         centroid /= count as f64;
         let normal = largest_direction(&normals);
-        normal.dot(&(x - centroid)).abs() <= self.half_width * spacing
+        normal.dot(&(x - centroid)).abs() <= self.half_width * spacing * (1.0 + TIE)
     }
 }
+
+/// How far past a limit a distance may lie, relative to the limit, and still count as within
+/// it. On a regular grid some failed points lie exactly the tracking radius from a point (three
+/// spacings along a grid line), and a point's spacing is a mean V/A_max that carries round-off
+/// of its own, which differs with the node numbering and the mesh's orientation; so without it
+/// such a point would be in the crack around another in one orientation and out of it in
+/// another (the Kalthoff–Winkler plate turned about its diagonal failed 158 points against 212).
+const TIE: f64 = 1e-9;
 
 /// The crack normal of a point failing under `sigma`: the direction of its largest principal
 /// stress.

@@ -313,6 +313,41 @@ fn position_key(p: Vec3, turn: bool) -> [i64; 3] {
     [p.x, p.y, p.z].map(|c| (c * 1e6).round() as i64)
 }
 
+/// The points of a run that have failed, by [`position_key`], in increasing order.
+fn failed_points((model, state): &(Model, State), turn: bool) -> Vec<[i64; 3]> {
+    let fracture = state.fracture.as_ref().unwrap();
+    let mut set: Vec<[i64; 3]> = (0..model.points())
+        .filter(|&i| fracture.failed[i])
+        .map(|i| position_key(model.mesh.nodes[i], turn))
+        .collect();
+    set.sort_unstable();
+    set
+}
+
+/// `kalthoff-winkler` (fe, crack tracking) and the same plate turned by (x, y, z) → (z, x, y),
+/// its thickness along x: to 40 µs the same points fail, matched by their turned reference
+/// positions. On the plate's grid some failed points lie exactly the tracking radius (three
+/// spacings) from a point about to fail, and whether they counted in the crack around it
+/// depended on the round-off of its spacing; by 39.5 µs the turned plate had failed 48 points
+/// against 52, and by 80 µs 158 against 212.
+#[test]
+fn a_tracked_crack_does_not_depend_on_the_orientation() {
+    let run = |overrides: &[&str]| completed("kalthoff-winkler", "end_time=40e-6", overrides);
+    let scene = run(&[]);
+    let turned = run(&[
+        "mesh.size=[4.5e-3,100e-3,100e-3]",
+        "mesh.divisions=[1,100,100]",
+        "mesh.cutouts=[{min=[-1.0,-1.0,25e-3],max=[1.0,50e-3,26e-3]}]",
+        "condition.0.nodes={min=[0.0,0.0,0.0],max=[4.5e-3,0.0,25e-3]}",
+        "condition.0.velocity={y=16.5}",
+        "condition.1.axis=\"z\"",
+        "condition.2.axis=\"x\"",
+    ]);
+    let (failed, turned_failed) = (failed_points(&scene, true), failed_points(&turned, false));
+    assert!(failed.len() > 20, "{} failed", failed.len());
+    assert_eq!(failed, turned_failed, "failed points");
+}
+
 /// The coarse slab of `slab-perforation` (12 × 12 × 15, coupled) struck along −z, and the same
 /// slab turned so that it is struck along −x: (x, y, z) → (z, x, y), the thickness along x and
 /// the symmetry planes normal to y and z. To 0.45 ms the same points fail and the visibility
@@ -343,15 +378,6 @@ fn failure_and_cut_links_do_not_depend_on_the_orientation() {
             .collect()
     };
     let (z_keys, x_keys) = (keys(&along_z, true), keys(&along_x, false));
-    let failed = |(_, state): &(Model, State), keys: &[[i64; 3]]| {
-        let fracture = state.fracture.as_ref().unwrap();
-        let mut set: Vec<[i64; 3]> = (0..keys.len())
-            .filter(|&i| fracture.failed[i])
-            .map(|i| keys[i])
-            .collect();
-        set.sort_unstable();
-        set
-    };
     let cut = |(_, state): &(Model, State), keys: &[[i64; 3]]| {
         let fracture = state.fracture.as_ref().unwrap();
         let mut set: Vec<([i64; 3], [i64; 3])> = fracture
@@ -361,7 +387,10 @@ fn failure_and_cut_links_do_not_depend_on_the_orientation() {
         set.sort_unstable();
         set
     };
-    let (z_failed, x_failed) = (failed(&along_z, &z_keys), failed(&along_x, &x_keys));
+    let (z_failed, x_failed) = (
+        failed_points(&along_z, true),
+        failed_points(&along_x, false),
+    );
     assert!(!z_failed.is_empty());
     assert_eq!(z_failed, x_failed, "failed points");
     let (z_cut, x_cut) = (cut(&along_z, &z_keys), cut(&along_x, &x_keys));
