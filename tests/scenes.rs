@@ -62,7 +62,7 @@ fn cylinder_peaks_at_its_strength_at_every_discretization() {
 /// the recording (its `failure` field: failed, eroded or freed) equals the one from the
 /// solver's own state, to 1e-4°; the crack follows its stress, within 5° of the mean direction
 /// across the largest principal stress of its points in the annulus as they failed (measured
-/// 4.6°: 61.2° against 65.8°, at 99b4d4a 2.2°; without crack tracking about 11° there); and it
+/// 4.5°: 61.2° against 65.7°, at 99b4d4a 2.2°; without crack tracking about 11° there); and it
 /// is the experiment's 70° within 10° (measured 61.2° at 40 µs: both margins are small).
 #[test]
 fn kalthoff_winkler_cracks_from_the_notch_tip() {
