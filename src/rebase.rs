@@ -160,6 +160,11 @@ pub struct Basis {
     /// 1 / ‖g‖ at its last reset, ‖g‖ = (Σ_J |g_IJ|²)^½ the largest over its point and
     /// sub-cell rows (m): the length its stiffness acts over, for the time step.
     pub gradient_length: f64,
+    /// 2 (m_J / (ρ G_J))^½, the least over the columns J of its point and sub-cell rows, G_J
+    /// the Gershgorin sum of the re-based rows on J (m): the length their assembled stiffness
+    /// acts over, for the time step, as of the last re-basing of any point
+    /// ([`crate::solver`]'s re-basing phase, `docs/decisions.md#rebase-step`).
+    pub column_length: f64,
     /// Resets so far.
     pub resets: u32,
 }

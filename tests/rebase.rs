@@ -552,3 +552,89 @@ fn rebased_rows_at_a_crater_wall_stay_within_the_steepest_row() {
     }
     assert!(checked > 0);
 }
+
+/// 2/ω_max of the assembled stiffness of `state` (nodal values, the lumped masses): the
+/// central-difference stability limit of its linear motions.
+fn stability_limit(model: &Model, state: &State) -> f64 {
+    let k = stiffness_at(model, state);
+    let n = 3 * model.points();
+    let scaled = nalgebra::DMatrix::from_fn(n, n, |a, b| {
+        k[(a, b)] / (model.mass[a / 3] * model.mass[b / 3]).sqrt()
+    });
+    let largest = scaled.symmetric_eigenvalues().max();
+    2.0 / largest.sqrt()
+}
+
+/// The time step of a re-based block is within the stability limit 2/ω_max of its assembled
+/// stiffness (nodal values, lumped masses; [`stability_limit`]), and so is the step of the
+/// block before the reset: an RK block of 5 × 5 × 5 nodes deformed by x = X + κ (Y², Z², X²)/L
+/// (L = 40 mm, gradients up to 2κ), regular and distorted, all its points re-based or only
+/// those of one corner (re-based rows beside rows of the reference octants, on the same
+/// columns). Measured (the step over the limit after the reset): 0.36–0.58, where the
+/// re-based points' own rows alone gave 0.45–0.63; the column bound is what holds the slab
+/// struck at 1058 m/s ([`a_rebased_slab_struck_at_1058_mps_keeps_its_energy`]).
+#[test]
+fn a_rebased_block_steps_within_its_stability_limit() {
+    for (distortion, corner, kappa) in [
+        (0.0, false, 0.0),
+        (0.15, false, 0.3),
+        (0.15, true, 0.3),
+        (0.15, true, 0.6),
+        (0.0, true, 0.8),
+    ] {
+        let label = format!("distortion {distortion}, corner only {corner}, κ {kappa}");
+        let model = elastic_model(block(5, distortion, 13), Controls::default().stabilization)
+            .into_rk(kcview::rk::DEFAULT_SUPPORT)
+            .unwrap();
+        let mut state = State::new(&model, vec![Vec3::zeros(); model.points()]).unwrap();
+        let length = 0.04;
+        for i in 0..model.points() {
+            let p = model.mesh.nodes[i];
+            state.motion.x[i] = p + kappa * Vec3::new(p.y * p.y, p.z * p.z, p.x * p.x) / length;
+        }
+        state.sync_coefficients(&model).unwrap();
+        compute_forces(&model, &mut state, 0.0).unwrap();
+        let (before, _) = kcview::solver::stable_time_step(&model, &state).unwrap();
+        let limit = stability_limit(&model, &state);
+        assert!(
+            before <= limit,
+            "{label}: before the reset {before:e} > {limit:e}"
+        );
+        let points: Vec<usize> = converted(&state)
+            .into_iter()
+            .filter(|&i| !corner || model.mesh.nodes[i].max() < 0.025)
+            .collect();
+        state.rebase(&model, &points).unwrap();
+        compute_forces(&model, &mut state, 0.0).unwrap();
+        let (after, limiter) = kcview::solver::stable_time_step(&model, &state).unwrap();
+        let limit = stability_limit(&model, &state);
+        println!("{label}: {:.3} of the limit ({limiter})", after / limit);
+        assert!(after <= limit, "{label}: re-based {after:e} > {limit:e}");
+    }
+}
+
+/// The slab struck at 1058 m/s, coupled and re-based, on the scene's mesh to 0.2 ms: it
+/// completes with an energy balance error below 1 %. Without the column bound on re-based
+/// points' steps ([`kcview::rebase::Basis::column_length`]) its step collapsed at 0.137 ms
+/// after the balance had gone (error 0.94). Measured: 1,458 steps, error 1.6e-3, the
+/// projectile at 963 m/s, 204 s on 1 thread.
+#[test]
+#[ignore = "3 minutes on 2 cores"]
+fn a_rebased_slab_struck_at_1058_mps_keeps_its_energy() {
+    let loaded = built_in(
+        "slab-perforation",
+        &[
+            "solver.rebase=true",
+            "condition.2.velocity=[0.0,0.0,-1058.0]",
+            "end_time=2e-4",
+        ],
+    );
+    let (model, mut state) = loaded.build().unwrap();
+    let (outcome, error) = run_to_end(&loaded, &model, &mut state, |_| {});
+    println!("{} steps, energy balance error {error:e}", state.clock.step);
+    assert!(
+        matches!(outcome, kcview::run::Outcome::Completed),
+        "{outcome:?}"
+    );
+    assert!(error < 0.01, "energy balance error {error:e}");
+}

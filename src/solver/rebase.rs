@@ -245,9 +245,11 @@ pub(super) fn rebase(
             inverse: f.try_inverse().unwrap_or_else(Mat3::identity),
             support: supports[i],
             gradient_length: r.gradient_length(),
+            column_length: f64::INFINITY,
             resets: bases[i].map_or(0, |b| b.resets) + 1,
         });
     }
+    bound_by_columns(model, stencils, rk.rebase_integration);
     if let Some(map) = &mut stencils.rk {
         for r in &rebuilt {
             map.neighbours[r.point] = r.kernel_neighbours as u32;
@@ -262,6 +264,105 @@ pub(super) fn rebase(
         seconds: started.elapsed().as_secs_f64(),
     });
     Ok(())
+}
+
+/// Sets every re-based point's [`Basis::column_length`] from the rows of all re-based points.
+///
+/// The rows r of the re-based points are each point row g_I with the point's volume V_I and
+/// each living sub-cell's difference row g_k − g_I with α s V_k (the stabilization's
+/// stiffness, s its share for `integration`). An isotropic material of P-wave modulus M puts
+/// on the block (J, K) of their stiffness at most M Σ_r w_r |h_rJ| |h_rK|, so by Gershgorin's
+/// theorem the largest ω² of the motions of the columns J is at most M G_J / m_J, with
+/// G_J = Σ_r w_r |h_rJ| Σ_K |h_rK| and m_J the nodal mass, and the central-difference step
+/// 2/ω at least 2 (m_J / (ρ G_J))^½ / c. A row's own norm cannot say this: several corrected
+/// rows leaning on the same few columns add up there (`docs/decisions.md#rebase-step`). A
+/// column's images count as the column (their entries' magnitudes add). The sums run over
+/// the re-based rows only; the other points' rows on the same columns have the step of their
+/// octants.
+fn bound_by_columns(model: &Model, stencils: &mut super::LiveStencils, integration: Integration) {
+    let ni = &stencils.integration;
+    let Some(bases) = stencils.bases.as_mut() else {
+        return;
+    };
+    let alpha = model.controls.stabilization * integration.stabilization_share();
+    let based: Vec<usize> = (0..model.points())
+        .filter(|&i| bases[i].is_some() && ni.volume[i] > 0.0)
+        .collect();
+    let rows: Vec<Vec<WeightedRow>> = based
+        .par_iter()
+        .map(|&i| weighted_rows(ni, i, alpha))
+        .collect();
+    let mut sums = vec![0.0; model.points()];
+    for row in rows.iter().flatten() {
+        for &(j, h) in &row.nodes {
+            sums[j] += row.weight * h * row.sum;
+        }
+    }
+    for (&i, rows) in based.iter().zip(&rows) {
+        let density = model.material_of(i).density();
+        let length = rows
+            .iter()
+            .flat_map(|r| &r.nodes)
+            .map(|&(j, _)| 2.0 * (model.mass[j] / (density * sums[j])).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        if let Some(basis) = &mut bases[i] {
+            basis.column_length = length;
+        }
+    }
+}
+
+/// A row h_r of [`bound_by_columns`].
+struct WeightedRow {
+    /// Its weight w_r.
+    weight: f64,
+    /// Σ_K |h_rK|.
+    sum: f64,
+    /// |h_rJ| by node J (a node's images added).
+    nodes: Vec<(usize, f64)>,
+}
+
+/// Point i's rows for [`bound_by_columns`]: its point row with weight V_I and each living
+/// sub-cell's difference row with weight α V_k.
+fn weighted_rows(
+    ni: &crate::nodal_integration::NodalIntegration,
+    i: usize,
+    alpha: f64,
+) -> Vec<WeightedRow> {
+    let by_column = |direct: Vec<(usize, Vec3)>, images: Option<Vec<(usize, u8, Vec3)>>| {
+        let mut row: BTreeMap<Column, Vec3> =
+            direct.into_iter().map(|(j, g)| ((j, 0), g)).collect();
+        for (j, image, g) in images.into_iter().flatten() {
+            *row.entry((j, image)).or_insert_with(Vec3::zeros) += g;
+        }
+        row
+    };
+    let weighted = |weight: f64, row: &BTreeMap<Column, Vec3>| {
+        let mut nodes: BTreeMap<usize, f64> = BTreeMap::new();
+        for (&(j, _), g) in row {
+            *nodes.entry(j).or_insert(0.0) += g.norm();
+        }
+        WeightedRow {
+            weight,
+            sum: nodes.values().sum(),
+            nodes: nodes.into_iter().collect(),
+        }
+    };
+    let point = by_column(ni.point_row(i), ni.point_images.as_ref().map(|s| s.row(i)));
+    let mut rows = vec![weighted(ni.volume[i], &point)];
+    for k in ni.subcell_offsets[i]..ni.subcell_offsets[i + 1] {
+        if ni.subcell_volume[k] == 0.0 {
+            continue;
+        }
+        let mut cell = by_column(
+            ni.subcells.row(k).collect(),
+            ni.subcell_images.as_ref().map(|s| s.row(k)),
+        );
+        for (c, g) in &point {
+            *cell.entry(*c).or_insert_with(Vec3::zeros) -= g;
+        }
+        rows.push(weighted(alpha * ni.subcell_volume[k], &cell));
+    }
+    rows
 }
 
 /// The integration constraint the re-based points must meet: a uniform Cauchy stress σ puts

@@ -14,8 +14,11 @@
 //! how much the thinnest direction of the point's kernel support has stretched
 //! (`support_stretch`), c at the current density and κ = [`RK_TIME_STEP_FACTOR`]. Elements
 //! whose nodes are all RK particles are skipped, so an RK region whose FE elements tangle does
-//! not stop the run; an element with some RK nodes keeps the element formula times
-//! 1 − (1 − κ) max R. κ < 1 because RK stiffness acts on nodal values through Λ⁻¹, which
+//! not stop the run. A re-based point's ℓ_I⁰ is the spacing of its support at its reset, or
+//! the length its rows' stiffness acts over if shorter: 1/‖g‖ of its steepest row, or the
+//! Gershgorin bound of all re-based rows on its columns ([`crate::rebase::Basis`],
+//! `docs/decisions.md#rebase-step`). An element with some RK nodes keeps the element formula
+//! times 1 − (1 − κ) max R. κ < 1 because RK stiffness acts on nodal values through Λ⁻¹, which
 //! raises the highest frequency above FE's on irregular meshes. The measurements behind s and
 //! κ are in `docs/decisions.md`.
 
@@ -145,10 +148,12 @@ fn point_step(model: &Model, state: &State) -> (f64, usize) {
                 .and_then(|s| s.basis(i));
             let length = match (basis, model.rk.as_ref()) {
                 // A re-based point: the spacing of its neighbours at the reset (its support's
-                // thinnest semi-axis over c), or the length its rows' gradients act over if
-                // shorter, stretched since.
+                // thinnest semi-axis over c), or the length its rows' gradients act over, or
+                // the one the re-based rows' column sums allow, if shorter, stretched since.
                 (Some(b), Some(rk)) => {
-                    (b.support.thinnest / rk.normalized_support).min(b.gradient_length)
+                    (b.support.thinnest / rk.normalized_support)
+                        .min(b.gradient_length)
+                        .min(b.column_length)
                         * support_stretch(&(f * b.inverse), &b.support)
                 }
                 (None, Some(rk)) => model.point_length[i] * support_stretch(&f, &rk.support[i]),
