@@ -328,23 +328,37 @@ fn weighted_rows(
     i: usize,
     alpha: f64,
 ) -> Vec<WeightedRow> {
+    // A row by column, sorted, a column's repeated entries added.
     let by_column = |direct: Vec<(usize, Vec3)>, images: Option<Vec<(usize, u8, Vec3)>>| {
-        let mut row: BTreeMap<Column, Vec3> =
-            direct.into_iter().map(|(j, g)| ((j, 0), g)).collect();
-        for (j, image, g) in images.into_iter().flatten() {
-            *row.entry((j, image)).or_insert_with(Vec3::zeros) += g;
-        }
+        let mut row: Vec<(Column, Vec3)> = direct.into_iter().map(|(j, g)| ((j, 0), g)).collect();
+        row.extend(
+            images
+                .into_iter()
+                .flatten()
+                .map(|(j, image, g)| ((j, image), g)),
+        );
+        row.sort_unstable_by_key(|e| e.0);
+        row.dedup_by(|later, kept| {
+            let same = later.0 == kept.0;
+            if same {
+                kept.1 += later.1;
+            }
+            same
+        });
         row
     };
-    let weighted = |weight: f64, row: &BTreeMap<Column, Vec3>| {
-        let mut nodes: BTreeMap<usize, f64> = BTreeMap::new();
-        for (&(j, _), g) in row {
-            *nodes.entry(j).or_insert(0.0) += g.norm();
+    let weighted = |weight: f64, row: &[(Column, Vec3)]| {
+        let mut nodes: Vec<(usize, f64)> = Vec::with_capacity(row.len());
+        for &((j, _), g) in row {
+            match nodes.last_mut() {
+                Some(last) if last.0 == j => last.1 += g.norm(),
+                _ => nodes.push((j, g.norm())),
+            }
         }
         WeightedRow {
             weight,
-            sum: nodes.values().sum(),
-            nodes: nodes.into_iter().collect(),
+            sum: nodes.iter().map(|e| e.1).sum(),
+            nodes,
         }
     };
     let point = by_column(ni.point_row(i), ni.point_images.as_ref().map(|s| s.row(i)));
@@ -353,16 +367,40 @@ fn weighted_rows(
         if ni.subcell_volume[k] == 0.0 {
             continue;
         }
-        let mut cell = by_column(
+        let cell = by_column(
             ni.subcells.row(k).collect(),
             ni.subcell_images.as_ref().map(|s| s.row(k)),
         );
-        for (c, g) in &point {
-            *cell.entry(*c).or_insert_with(Vec3::zeros) -= g;
-        }
-        rows.push(weighted(alpha * ni.subcell_volume[k], &cell));
+        rows.push(weighted(
+            alpha * ni.subcell_volume[k],
+            &difference(&cell, &point),
+        ));
     }
     rows
+}
+
+/// a − b of two rows sorted by column.
+fn difference(a: &[(Column, Vec3)], b: &[(Column, Vec3)]) -> Vec<(Column, Vec3)> {
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let (mut p, mut q) = (0, 0);
+    loop {
+        match (a.get(p), b.get(q)) {
+            (Some(x), Some(y)) if x.0 == y.0 => {
+                out.push((x.0, x.1 - y.1));
+                p += 1;
+                q += 1;
+            }
+            (Some(x), y) if y.is_none_or(|y| x.0 < y.0) => {
+                out.push(*x);
+                p += 1;
+            }
+            (_, Some(y)) => {
+                out.push((y.0, -y.1));
+                q += 1;
+            }
+            (_, None) => return out,
+        }
+    }
 }
 
 /// The integration constraint the re-based points must meet: a uniform Cauchy stress σ puts
