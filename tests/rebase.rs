@@ -19,6 +19,19 @@ fn built_in(name: &str, sets: &[&str]) -> kcview::scenario::Loaded {
     kcview::scenario::load(name, &sets).unwrap()
 }
 
+/// The built-in slab perforation with the overrides `sets`, run to its end, which it must
+/// reach: the model, the final state and the largest energy balance error.
+fn completed_slab(sets: &[&str]) -> (Model, State, f64) {
+    let loaded = built_in("slab-perforation", sets);
+    let (model, mut state) = loaded.build().unwrap();
+    let (outcome, error) = run_to_end(&loaded, &model, &mut state, |_| {});
+    assert!(
+        matches!(outcome, kcview::run::Outcome::Completed),
+        "{outcome:?}"
+    );
+    (model, state, error)
+}
+
 /// Both ways of integrating re-based points.
 const INTEGRATIONS: [Integration; 2] = [Integration::StressPoints, Integration::SmoothingDomains];
 
@@ -511,21 +524,12 @@ fn the_rebased_rk_taylor_bar_completes_and_records_its_resets() {
 /// [`STEEPEST_ROW`]: kcview::rebase::STEEPEST_ROW
 #[test]
 fn rebased_rows_at_a_crater_wall_stay_within_the_steepest_row() {
-    let loaded = built_in(
-        "slab-perforation",
-        &[
-            "mesh.divisions=[14,14,18]",
-            "solver.rebase=true",
-            "condition.2.velocity=[0.0,0.0,-381.0]",
-            "end_time=2e-4",
-        ],
-    );
-    let (model, mut state) = loaded.build().unwrap();
-    let (outcome, _) = run_to_end(&loaded, &model, &mut state, |_| {});
-    assert!(
-        matches!(outcome, kcview::run::Outcome::Completed),
-        "{outcome:?}"
-    );
+    let (model, state, _) = completed_slab(&[
+        "mesh.divisions=[14,14,18]",
+        "solver.rebase=true",
+        "condition.2.velocity=[0.0,0.0,-381.0]",
+        "end_time=2e-4",
+    ]);
     let rebasings = &state.conversion.rebasings;
     let relaxed = rebasings.iter().filter(|r| r.relaxation > 0.0).count();
     println!("{} re-basings, {relaxed} relaxed", rebasings.len());
@@ -617,24 +621,15 @@ fn a_rebased_block_steps_within_its_stability_limit() {
 /// completes with an energy balance error below 1 %. Without the column bound on re-based
 /// points' steps ([`kcview::rebase::Basis::column_length`]) its step collapsed at 0.137 ms
 /// after the balance had gone (error 0.94). Measured: 1,458 steps, error 1.6e-3, the
-/// projectile at 963 m/s, 204 s on 1 thread.
+/// projectile at 963 m/s, 179 s on 1 thread.
 #[test]
 #[ignore = "3 minutes on 2 cores"]
 fn a_rebased_slab_struck_at_1058_mps_keeps_its_energy() {
-    let loaded = built_in(
-        "slab-perforation",
-        &[
-            "solver.rebase=true",
-            "condition.2.velocity=[0.0,0.0,-1058.0]",
-            "end_time=2e-4",
-        ],
-    );
-    let (model, mut state) = loaded.build().unwrap();
-    let (outcome, error) = run_to_end(&loaded, &model, &mut state, |_| {});
+    let (_, state, error) = completed_slab(&[
+        "solver.rebase=true",
+        "condition.2.velocity=[0.0,0.0,-1058.0]",
+        "end_time=2e-4",
+    ]);
     println!("{} steps, energy balance error {error:e}", state.clock.step);
-    assert!(
-        matches!(outcome, kcview::run::Outcome::Completed),
-        "{outcome:?}"
-    );
     assert!(error < 0.01, "energy balance error {error:e}");
 }
