@@ -98,6 +98,9 @@ pub struct Criteria {
     pub link_stretch: Option<f64>,
     /// Failure only on the path of the cracks already there ([`Tracking`]).
     pub tracking: Option<Tracking>,
+    /// Free debris may not approach other points closer than their radii
+    /// ([`crate::debris`]).
+    pub debris_contact: bool,
 }
 
 /// Where a point may fail: on the path of the crack around it (see the module docs).

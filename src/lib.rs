@@ -19,6 +19,7 @@ pub mod bc;
 pub mod blast;
 pub mod chart;
 pub mod coupling;
+pub mod debris;
 pub mod export;
 pub mod fe;
 pub mod fracture;

@@ -292,6 +292,83 @@ fn a_body_of_free_debris_keeps_its_step() {
     }
 }
 
+/// Debris contact ([`kcview::debris`]) between two blocks of free debris thrown at each
+/// other: the bar of `bar-pull-apart` failing everywhere at the first step (a threshold of 0),
+/// its halves at +60 and −60 m/s towards the middle plane, to 12 µs, when without contact
+/// they would have passed 1.4 node spacings into each other. With contact:
+/// - momentum stays zero (1e-12 of Σ m |v|) and the energy balance holds to 1e-12 of the
+///   initial energy: no force acts but the impulses, and the kinetic energy they take is the
+///   contact energy;
+/// - no two points come closer than 0.9 of their contact distance (one node spacing; measured
+///   0.982): a pair closes only by what it approaches in the step before its contact acts;
+/// - two equal halves with no net momentum colliding perfectly inelastically end at rest: less
+///   than 1 % of the kinetic energy is left (measured: below 0.05 %).
+///
+/// Without contact the same halves pass into each other: a point of the left half ends right
+/// of a point of the right half on the same line.
+#[test]
+fn free_debris_thrown_together_collides_instead_of_passing_through() {
+    let run = |contact: bool| {
+        let sets = [
+            "fracture.failure.threshold=0.0".to_string(),
+            format!("fracture.debris_contact={contact}"),
+        ];
+        let loaded = scenario::load("bar-pull-apart", &sets).unwrap();
+        let (model, mut state) = loaded.build().unwrap();
+        for (v, x) in state.motion.v.iter_mut().zip(&model.mesh.nodes) {
+            *v = Vec3::new(-60.0 * x.x.signum(), 0.0, 0.0);
+            if x.x.abs() < 1e-9 {
+                *v = Vec3::zeros();
+            }
+        }
+        let scale: f64 = (0..model.points())
+            .map(|i| model.mass[i] * state.motion.v[i].norm())
+            .sum();
+        let e0 = state.energies(&model).kinetic;
+        let mut closest = f64::INFINITY;
+        let spacing = 0.5e-3;
+        let nodes = &model.mesh.nodes;
+        while state.clock.time < 12e-6 {
+            kcview::solver::step(&model, &mut state).unwrap();
+            let (p, _) = momentum(&model, &state, 0..model.points());
+            assert!(p.norm() <= 1e-12 * scale, "momentum {p:?}");
+            let e = state.energies(&model);
+            assert!(
+                (e.kinetic + e.contact - e0).abs() <= 1e-12 * e0,
+                "{} + {} against {e0}",
+                e.kinetic,
+                e.contact
+            );
+            let x = &state.motion.x;
+            for i in 0..model.points() {
+                for j in i + 1..model.points() {
+                    if (nodes[i] - nodes[j]).norm() < 1.01 * spacing {
+                        closest = closest.min((x[i] - x[j]).norm() / spacing);
+                    }
+                }
+            }
+        }
+        let crossed = (0..model.points()).any(|i| {
+            (0..model.points()).any(|j| {
+                let line = (nodes[i].yz() - nodes[j].yz()).norm() < 1e-9;
+                line && nodes[i].x < 0.0
+                    && nodes[j].x > 0.0
+                    && state.motion.x[i].x > state.motion.x[j].x
+            })
+        });
+        let left = state.energies(&model).kinetic / e0;
+        (closest, crossed, left)
+    };
+    let (closest, crossed, left) = run(true);
+    println!("with contact: closest {closest:.3} spacings, kinetic energy left {left:.2e}");
+    assert!(closest > 0.9, "{closest}");
+    assert!(!crossed);
+    assert!(left < 0.01, "{left}");
+    let (_, crossed, left) = run(false);
+    assert!(crossed);
+    assert!((left - 1.0).abs() < 1e-12, "{left}");
+}
+
 /// The built-in scenario `name` with the override `first` and then `overrides`, run to its end,
 /// which it must reach.
 fn completed(name: &str, first: &str, overrides: &[&str]) -> (Model, State) {

@@ -364,6 +364,21 @@ fn coupled_fracture_one_and_two_threads_are_bit_identical() {
     assert_scenario_thread_independent("bar-pull-apart", &overrides, 1000, &[2]);
 }
 
+/// Determinism of debris contact: the coarse slab (12 × 12 × 15) struck at 749 m/s with
+/// debris contact, to 0.15 ms (about 140 steps; 39 points are free debris by 0.1 ms), on 1 and
+/// 2 threads is bit-identical.
+#[test]
+fn debris_contact_one_and_two_threads_are_bit_identical() {
+    let overrides = [
+        "mesh.divisions=[12,12,15]",
+        "condition.2.velocity=[0.0,0.0,-749.0]",
+        "end_time=0.15e-3",
+        "fracture.debris_contact=true",
+    ]
+    .map(str::to_string);
+    assert_scenario_thread_independent("slab-perforation", &overrides, 2000, &[2]);
+}
+
 /// Determinism of crack tracking: the Kalthoff–Winkler plate to 30 µs (its crack grows from
 /// 24 µs) on 1 and 2 threads is bit-identical, its cracks' normals too.
 #[test]

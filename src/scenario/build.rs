@@ -434,11 +434,9 @@ impl Loaded {
             s.initial_temperature,
         )
         .map_err(|e| BuildError::Scenario(invalid(file, "mesh", &e.to_string())))?;
-        let model = self.with_method(model)?;
-        let model = Model {
-            fracture: s.fracture.as_ref().map(FractureSection::criteria),
-            ..model
-        };
+        let model = self
+            .with_method(model)?
+            .with_fracture(s.fracture.as_ref().map(FractureSection::criteria));
         let state = State::new(&model, velocity).map_err(|failure| match failure {
             // Supports too small for the moment matrices: the scenario's choice of c.
             Failure::RkSupport { error, .. } => self.rk_error(error),
@@ -694,6 +692,7 @@ impl FractureSection {
                 radius: t.radius,
                 half_width: t.half_width,
             }),
+            debris_contact: self.debris_contact,
         }
     }
 }

@@ -71,6 +71,10 @@ pub struct FractureSection {
     /// a point fails wherever its condition holds).
     #[serde(default)]
     pub tracking: Option<TrackingSection>,
+    /// Free debris collides with the body and with other debris (default false: it passes
+    /// through them).
+    #[serde(default)]
+    pub debris_contact: bool,
 }
 
 /// Crack tracking ([`crate::fracture`]), in node spacings.

@@ -19,7 +19,8 @@ use super::{Model, State};
 pub struct EnergyLedger {
     /// Work done on the body by loads and kinematic conditions.
     pub external_work: f64,
-    /// Energy taken by contact with rigid walls and projectiles.
+    /// Energy taken by contact with rigid walls and projectiles, and between free debris and
+    /// the points it touches.
     pub contact: f64,
     /// Total energy at the start.
     pub initial: f64,
@@ -38,7 +39,8 @@ pub struct Energies {
     pub viscous: f64,
     /// Work done on the body by loads and kinematic conditions.
     pub external_work: f64,
-    /// Energy taken by contact with rigid walls and projectiles.
+    /// Energy taken by contact with rigid walls and projectiles, and between free debris and
+    /// the points it touches.
     pub contact: f64,
     /// Total energy at the start.
     pub initial: f64,

@@ -80,7 +80,8 @@ pub struct Model {
     /// Boundary faces of the FE mesh (for the recording).
     pub surface: Vec<Face>,
     /// The velocity components kinematic conditions prescribe at every node, when the model
-    /// has rigid projectiles (their contact leaves these components alone); else empty.
+    /// has rigid projectiles or debris contact (contact leaves these components alone); else
+    /// empty.
     pub constrained: Vec<crate::bc::Components>,
     /// The model's symmetry planes and the planes each point lies on ([`crate::symmetry`]).
     pub symmetry: Symmetry,
@@ -112,7 +113,35 @@ pub struct RkSpace {
     pub rebase_integration: crate::rebase::Integration,
 }
 
+/// The velocity components the kinematic conditions prescribe at each of `nodes` nodes.
+fn prescribed_components(conditions: &Conditions, nodes: usize) -> Vec<crate::bc::Components> {
+    let mut constrained = vec![[false; 3]; nodes];
+    for cond in &conditions.kinematic {
+        for &i in &cond.nodes {
+            for c in 0..3 {
+                constrained[i][c] |= cond.components[c];
+            }
+        }
+    }
+    constrained
+}
+
 impl Model {
+    /// This model with the fracture criteria (none: no fracture).
+    pub fn with_fracture(self, fracture: Option<crate::fracture::Criteria>) -> Model {
+        let constrained = match &fracture {
+            Some(f) if f.debris_contact && self.constrained.is_empty() => {
+                prescribed_components(&self.conditions, self.mesh.nodes.len())
+            }
+            _ => self.constrained,
+        };
+        Model {
+            fracture,
+            constrained,
+            ..self
+        }
+    }
+
     /// Number of points (= nodes).
     pub fn points(&self) -> usize {
         self.mesh.nodes.len()
@@ -165,17 +194,11 @@ impl Model {
             .map(|adj| adj.iter().map(|&(e, _)| element_length[e]).sum::<f64>() / adj.len() as f64)
             .collect();
         let surface = mesh.boundary_faces();
-        let mut constrained = Vec::new();
-        if !conditions.projectiles.is_empty() {
-            constrained = vec![[false; 3]; mesh.nodes.len()];
-            for cond in &conditions.kinematic {
-                for &i in &cond.nodes {
-                    for c in 0..3 {
-                        constrained[i][c] |= cond.components[c];
-                    }
-                }
-            }
-        }
+        let constrained = if conditions.projectiles.is_empty() {
+            Vec::new()
+        } else {
+            prescribed_components(&conditions, mesh.nodes.len())
+        };
         let symmetry = Symmetry::new(
             mesh.nodes.len(),
             conditions

@@ -5,7 +5,7 @@ use rayon::prelude::*;
 use super::evolve::evolve;
 use super::forces::compute_forces;
 use super::time_step::stable_time_step;
-use super::{Failure, Model, State};
+use super::{fixed_sum, Failure, Model, State};
 use crate::Vec3;
 
 /// Advances the state by one step: the phases of the [module docs](super), in order.
@@ -19,7 +19,11 @@ pub fn step(model: &Model, state: &mut State) -> Result<(), Failure> {
     let mut contact_work = 0.0;
     apply_kinematic(model, state, &v_old, dt_avg, &mut external_work);
     contact_walls(model, state, &v_old, dt_avg, &mut contact_work);
+    let pushed = debris_contact(model, state).then(|| state.motion.v.clone());
     contact_projectiles(model, state, &v_old, &mut contact_work);
+    if let Some(before_projectiles) = pushed {
+        contact_debris(model, state, &v_old, &before_projectiles, &mut contact_work);
+    }
     load_work(model, state, &v_old, dt_avg, &mut external_work);
     state.energy.external_work += external_work;
     state.energy.contact -= contact_work;
@@ -176,4 +180,45 @@ fn next_time_step(model: &Model, state: &mut State) -> Result<(), Failure> {
         clock.dt_smallest = (dt_new, clock.time);
     }
     Ok(())
+}
+
+/// Whether free debris collides ([`crate::debris`]) in this run, and some point is free.
+fn debris_contact(model: &Model, state: &State) -> bool {
+    model.fracture.as_ref().is_some_and(|f| f.debris_contact)
+        && state
+            .fracture
+            .as_ref()
+            .is_some_and(|f| f.eroded.iter().any(|&e| e))
+}
+
+/// Free debris stops approaching the points it touches ([`crate::debris`]). Its impulses' work
+/// Σ J · ½(v^{n−½} + v^{n+½}) goes to `work`, with the share the projectiles' pushes before it
+/// (velocities `before_projectiles` to the velocities it starts from) left out of theirs:
+/// each contact's work is taken against the final v^{n+½}.
+fn contact_debris(
+    model: &Model,
+    state: &mut State,
+    v_old: &[Vec3],
+    before_projectiles: &[Vec3],
+    work: &mut f64,
+) {
+    let Some(fracture) = &state.fracture else {
+        return;
+    };
+    let points = crate::debris::Points {
+        x: &state.motion.x,
+        mass: &model.mass,
+        spacing: &model.point_length,
+        free: &fracture.eroded,
+        constrained: &model.constrained,
+    };
+    let pairs = crate::debris::touching(&points);
+    let v = &mut state.motion.v;
+    let impulse = crate::debris::collide(&points, &pairs, v);
+    let mass = &model.mass;
+    *work += fixed_sum(v.len(), |i| {
+        let p = impulse[i];
+        let pushed = v[i] - p / mass[i] - before_projectiles[i];
+        p.dot(&(0.5 * (v_old[i] + v[i]))) + 0.5 * pushed.dot(&p)
+    });
 }
