@@ -552,6 +552,31 @@ impl NodalIntegration {
         self.point_gather = self.points.transposed_where(n, |_| true);
     }
 
+    /// Empties every stencil, keeping its rows (each without entries), the volumes and the
+    /// sub-cells' layout: what a model needs of its integration once the state holds stencils
+    /// of its own for every point and never falls back on these ([`crate::solver::Model`]).
+    pub fn release_stencils(&mut self) {
+        let n = self.volume.len();
+        let empty = |stencils: &Stencils| {
+            let rows = Stencils::from_rows(&vec![Vec::new(); stencils.rows()], n);
+            if stencils.by_node.is_some() {
+                rows
+            } else {
+                rows.without_index()
+            }
+        };
+        self.points = empty(&self.points);
+        self.subcells = empty(&self.subcells);
+        for images in [&mut self.point_images, &mut self.subcell_images]
+            .into_iter()
+            .flatten()
+        {
+            let rows = vec![Vec::new(); images.stencils.rows()];
+            *images = ImageStencils::from_rows(&rows, n);
+        }
+        self.point_gather = self.points.transposed_where(n, |_| true);
+    }
+
     /// Point i's row g_IJ, by node: the stored one, or for a mean row Σₖ (Vₖ / V_I) g^k_J over
     /// its living sub-cells.
     pub fn point_row(&self, i: usize) -> Vec<(usize, Vec3)> {

@@ -364,6 +364,49 @@ fn coupled_fracture_one_and_two_threads_are_bit_identical() {
     assert_scenario_thread_independent("bar-pull-apart", &overrides, 1000, &[2]);
 }
 
+/// An `rk` model gives up its FE stencils once its state is built (every row is the state's
+/// own; the memory per node falls by their share), and nothing needed them: the `rk` bar of
+/// `bar-pull-apart` (which breaks, so its stencils are rebuilt as links go) stepped 60 times
+/// from the built state and from a state built anew from the released model is bit-identical
+/// in positions, velocities, stresses and links (and releasing it again changes nothing).
+#[test]
+fn an_rk_model_runs_the_same_without_its_fe_stencils() {
+    let loaded = scenario::load("bar-pull-apart", &["method=\"rk\"".to_string()]).unwrap();
+    let (model, mut built) = loaded.build().unwrap();
+    assert!(model.all_rk());
+    assert!(model.integration.subcells.weights.is_empty());
+    let kept = model.clone();
+    let v = loaded.build().unwrap().1.motion.v;
+    let mut anew = State::new(&model, v).unwrap();
+    assert_eq!(
+        model.bytes(),
+        kept.with_fe_stencils_released().bytes(),
+        "releasing twice changes nothing"
+    );
+    for _ in 0..60 {
+        solver::step(&model, &mut built).unwrap();
+        solver::step(&model, &mut anew).unwrap();
+    }
+    let bits = |s: &State| {
+        let m = &s.motion;
+        let mut b: Vec<u64> =
+            m.x.iter()
+                .chain(&m.v)
+                .flat_map(|p| p.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+                .collect();
+        b.extend(
+            s.points
+                .stress
+                .iter()
+                .flat_map(|t| t.iter().map(|c| c.to_bits()).collect::<Vec<_>>()),
+        );
+        b
+    };
+    assert!(bits(&built) == bits(&anew));
+    assert_eq!(built.fracture, anew.fracture);
+    assert!(built.fracture.as_ref().unwrap().failed.iter().any(|&f| f));
+}
+
 /// Determinism of debris contact: the coarse slab (12 × 12 × 15) struck at 749 m/s with
 /// debris contact, to 0.15 ms (about 140 steps; 39 points are free debris by 0.1 ms), on 1 and
 /// 2 threads is bit-identical.

@@ -442,6 +442,12 @@ impl Loaded {
             Failure::RkSupport { error, .. } => self.rk_error(error),
             other => BuildError::Failure(other),
         })?;
+        // An rk run's state has replaced every FE stencil with its own.
+        let model = if model.all_rk() {
+            model.with_fe_stencils_released()
+        } else {
+            model
+        };
         Ok((model, state))
     }
 

@@ -247,6 +247,27 @@ impl Model {
             })
     }
 
+    /// Whether every point is an RK particle from the start (R = 1): the state then builds
+    /// stencils of its own for every point, which replace the model's FE ones for good.
+    pub fn all_rk(&self) -> bool {
+        self.rk
+            .as_ref()
+            .is_some_and(|rk| rk.coupling.iter().all(|&r| r >= 1.0))
+    }
+
+    /// This model without its FE stencils ([`NodalIntegration::release_stencils`]; volumes and
+    /// the sub-cells' layout kept), for a run whose state holds its own for every point: an
+    /// [`Self::all_rk`] model once its state is built. A state built later from it builds
+    /// every row anew, as the first one did.
+    pub fn with_fe_stencils_released(mut self) -> Model {
+        assert!(
+            self.all_rk(),
+            "only a model of RK points runs on stencils of its own"
+        );
+        self.integration.release_stencils();
+        self
+    }
+
     /// The same model with every point an RK particle of normalized support `c`: RK stencils
     /// smoothed over the same nodal domains and sub-cells, and the nodal-value map.
     pub fn into_rk(self, c: f64) -> Result<Model, crate::rk::IllConditioned> {
