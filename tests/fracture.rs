@@ -302,7 +302,7 @@ fn a_body_of_free_debris_keeps_its_step() {
 /// - no two points come closer than 0.9 of their contact distance (one node spacing; measured
 ///   0.982): a pair closes only by what it approaches in the step before its contact acts;
 /// - two equal halves with no net momentum colliding perfectly inelastically end at rest: less
-///   than 1 % of the kinetic energy is left (measured: below 0.05 %).
+///   than 1 % of the kinetic energy is left (measured: 2e-14 of it).
 ///
 /// Without contact the same halves pass into each other: a point of the left half ends right
 /// of a point of the right half on the same line.

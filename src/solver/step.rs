@@ -211,6 +211,7 @@ fn contact_debris(
         spacing: &model.point_length,
         free: &fracture.eroded,
         constrained: &model.constrained,
+        symmetry: &model.symmetry,
     };
     let pairs = crate::debris::touching(&points);
     let v = &mut state.motion.v;
