@@ -191,10 +191,11 @@ fn debris_contact(model: &Model, state: &State) -> bool {
             .is_some_and(|f| f.eroded.iter().any(|&e| e))
 }
 
-/// Free debris stops approaching the points it touches ([`crate::debris`]). Its impulses' work
-/// Σ J · ½(v^{n−½} + v^{n+½}) goes to `work`, with the share the projectiles' pushes before it
-/// (velocities `before_projectiles` to the velocities it starts from) left out of theirs:
-/// each contact's work is taken against the final v^{n+½}.
+/// Free debris stops approaching the points it touches ([`crate::debris`]). Its impulses J do
+/// the work Σ J · ½(v^{n−½} + v^{n+½}) with the final v^{n+½}, added to `work`. The rigid
+/// projectiles took the work of their pushes P (from `before_projectiles` to the velocities
+/// these impulses start from) against the velocities before J, so the cross term ½ P · J / m
+/// is added here too: each contact's work is then taken against the final v^{n+½}.
 fn contact_debris(
     model: &Model,
     state: &mut State,
