@@ -328,6 +328,11 @@ fn free_debris_thrown_together_collides_instead_of_passing_through() {
         let mut closest = f64::INFINITY;
         let spacing = 0.5e-3;
         let nodes = &model.mesh.nodes;
+        // The nearest neighbours: the pairs one spacing apart.
+        let nearest: Vec<(usize, usize)> = (0..model.points())
+            .flat_map(|i| (i + 1..model.points()).map(move |j| (i, j)))
+            .filter(|&(i, j)| (nodes[i] - nodes[j]).norm() < 1.01 * spacing)
+            .collect();
         while state.clock.time < 12e-6 {
             kcview::solver::step(&model, &mut state).unwrap();
             let (p, _) = momentum(&model, &state, 0..model.points());
@@ -340,12 +345,8 @@ fn free_debris_thrown_together_collides_instead_of_passing_through() {
                 e.contact
             );
             let x = &state.motion.x;
-            for i in 0..model.points() {
-                for j in i + 1..model.points() {
-                    if (nodes[i] - nodes[j]).norm() < 1.01 * spacing {
-                        closest = closest.min((x[i] - x[j]).norm() / spacing);
-                    }
-                }
+            for &(i, j) in &nearest {
+                closest = closest.min((x[i] - x[j]).norm() / spacing);
             }
         }
         let crossed = (0..model.points()).any(|i| {

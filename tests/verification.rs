@@ -365,27 +365,34 @@ fn coupled_fracture_one_and_two_threads_are_bit_identical() {
 }
 
 /// An `rk` model gives up its FE stencils once its state is built (every row is the state's
-/// own; the memory per node falls by their share), and nothing needed them: the `rk` bar of
+/// own; the model then holds fewer bytes), and nothing needed them: the `rk` bar of
 /// `bar-pull-apart` (which breaks, so its stencils are rebuilt as links go) stepped 60 times
-/// from the built state and from a state built anew from the released model is bit-identical
-/// in positions, velocities, stresses and links (and releasing it again changes nothing).
+/// from the built state with the released model, from a state built anew from the released
+/// model, and from a state of the same model that keeps its FE stencils (the scenario's FE
+/// model turned into RK) is bit-identical in positions, velocities, stresses and links.
 #[test]
 fn an_rk_model_runs_the_same_without_its_fe_stencils() {
     let loaded = scenario::load("bar-pull-apart", &["method=\"rk\"".to_string()]).unwrap();
     let (model, mut built) = loaded.build().unwrap();
     assert!(model.all_rk());
     assert!(model.integration.subcells.weights.is_empty());
-    let kept = model.clone();
-    let v = loaded.build().unwrap().1.motion.v;
-    let mut anew = State::new(&model, v).unwrap();
-    assert_eq!(
-        model.bytes(),
-        kept.with_fe_stencils_released().bytes(),
-        "releasing twice changes nothing"
+    let fe = scenario::load("bar-pull-apart", &["method=\"fe\"".to_string()]).unwrap();
+    let kept = (fe.build().unwrap().0)
+        .into_rk(loaded.scenario.solver.rk_support)
+        .unwrap();
+    assert!(
+        kept.bytes() > model.bytes(),
+        "{} against {}",
+        kept.bytes(),
+        model.bytes()
     );
+    let v = built.motion.v.clone();
+    let mut anew = State::new(&model, v.clone()).unwrap();
+    let mut reference = State::new(&kept, v).unwrap();
     for _ in 0..60 {
         solver::step(&model, &mut built).unwrap();
         solver::step(&model, &mut anew).unwrap();
+        solver::step(&kept, &mut reference).unwrap();
     }
     let bits = |s: &State| {
         let m = &s.motion;
@@ -402,8 +409,10 @@ fn an_rk_model_runs_the_same_without_its_fe_stencils() {
         );
         b
     };
-    assert!(bits(&built) == bits(&anew));
-    assert_eq!(built.fracture, anew.fracture);
+    assert!(bits(&built) == bits(&reference));
+    assert!(bits(&anew) == bits(&reference));
+    assert_eq!(built.fracture, reference.fracture);
+    assert_eq!(anew.fracture, reference.fracture);
     assert!(built.fracture.as_ref().unwrap().failed.iter().any(|&f| f));
 }
 
