@@ -72,12 +72,18 @@ use crate::Vec3;
 /// Stencil rows before packing: for each row, its `(node, weight)` pairs.
 pub type StencilRows = Vec<Vec<(usize, Vec3)>>;
 
-/// Gradient weights of a set of rows (integration points or sub-cells) in CSR form, with the
-/// transposed index so forces are gathered per node in a fixed order (where they are).
+/// Gradient weights of a set of rows (integration points or sub-cells), each row a span of
+/// the entry arrays, with the transposed index so forces are gathered per node in a fixed
+/// order (where they are).
+///
+/// Rows are replaced in place ([`Self::replace_rows`]): a new row is appended and its old span
+/// left as a hole, and only the nodes the old and new rows hold are re-indexed, so a
+/// conversion costs the rows it changes rather than the whole model. Every node's index keeps
+/// its rows in increasing order, so the gather sums in the order of a fresh build, to the bit.
 #[derive(Clone, Debug, Default)]
 pub struct Stencils {
-    /// Row r's entries are `offsets[r]..offsets[r + 1]`.
-    pub offsets: Vec<usize>,
+    /// Row r's entries are `spans[r][0]..spans[r][1]`.
+    spans: Vec<[u32; 2]>,
     /// The node J of each entry.
     pub nodes: Vec<u32>,
     /// The reference-gradient weight g_rJ of each entry.
@@ -87,33 +93,52 @@ pub struct Stencils {
     /// [`NodalIntegration::point_gather`], and whose users scan them
     /// ([`NodalIntegration::point_rows_using_any`]).
     pub by_node: Option<Transposed>,
+    /// Entries in no row's span, left by replaced rows.
+    holes: usize,
 }
 
 /// A transposed index over some rows of a [`Stencils`]: node J's entries are
-/// `offsets[J]..offsets[J + 1]`, each naming its row and its entry in the stencils, rows in
+/// `spans[J][0]..spans[J][1]`, each naming its row and its entry in the stencils, rows in
 /// increasing order.
 #[derive(Clone, Debug, Default)]
 pub struct Transposed {
-    /// Node J's entries are `offsets[J]..offsets[J + 1]`.
-    pub offsets: Vec<usize>,
+    /// Node J's entries are `spans[J][0]..spans[J][1]`.
+    spans: Vec<[u32; 2]>,
     /// The row of each entry.
     pub rows: Vec<u32>,
     /// The entry's index into the stencils' `nodes` / `weights`.
     pub entries: Vec<u32>,
+    /// Entries in no node's span, left by re-indexed nodes.
+    holes: usize,
+}
+
+/// Holes are compacted away once they exceed this fraction of the live entries: the arrays
+/// hold at most 1.25 times their entries, and a compaction (a fresh build, linear in the
+/// model) comes once per that many replaced entries.
+const HOLE_FRACTION: usize = 4;
+
+/// An array position as stored in a span.
+fn position(n: usize) -> u32 {
+    u32::try_from(n).expect("stencil arrays hold fewer than 2^32 entries")
+}
+
+/// The range of a span.
+fn range([a, b]: [u32; 2]) -> std::ops::Range<usize> {
+    a as usize..b as usize
 }
 
 impl Transposed {
-    /// The index of the rows `keep` selects of the CSR rows (`offsets`, `nodes`).
+    /// The index of the rows `keep` selects of the rows `spans` over the entries' `nodes`.
     fn of_rows(
-        offsets: &[usize],
+        spans: &[[u32; 2]],
         nodes: &[u32],
         node_count: usize,
         keep: impl Fn(usize) -> bool,
     ) -> Transposed {
-        let kept: Vec<usize> = (0..offsets.len() - 1).filter(|&r| keep(r)).collect();
+        let kept: Vec<usize> = (0..spans.len()).filter(|&r| keep(r)).collect();
         let mut counts = vec![0usize; node_count + 1];
         for &r in &kept {
-            for &j in &nodes[offsets[r]..offsets[r + 1]] {
+            for &j in &nodes[range(spans[r])] {
                 counts[j as usize + 1] += 1;
             }
         }
@@ -121,120 +146,220 @@ impl Transposed {
             counts[j + 1] += counts[j];
         }
         let total = counts[node_count];
-        let index_offsets = counts.clone();
         let mut fill = counts;
         let mut rows = vec![0u32; total];
         let mut entries = vec![0u32; total];
         for r in kept {
-            for e in offsets[r]..offsets[r + 1] {
+            for e in range(spans[r]) {
                 let j = nodes[e] as usize;
                 rows[fill[j]] = r as u32;
-                entries[fill[j]] = e as u32;
+                entries[fill[j]] = position(e);
                 fill[j] += 1;
             }
         }
+        let spans = (0..node_count)
+            .map(|j| {
+                let end = fill[j];
+                let start = if j == 0 { 0 } else { fill[j - 1] };
+                [position(start), position(end)]
+            })
+            .collect();
         Transposed {
-            offsets: index_offsets,
+            spans,
             rows,
             entries,
+            holes: 0,
+        }
+    }
+
+    /// Node J's positions in `rows` / `entries`.
+    #[inline]
+    pub fn range(&self, node: usize) -> std::ops::Range<usize> {
+        range(self.spans[node])
+    }
+
+    /// Re-indexes the nodes `touched` (sorted, distinct: those of the old and the new rows) of
+    /// `stencils`, whose rows `replaced` were swapped in: each touched node keeps its entries
+    /// of the other rows and takes those of the replaced rows, merged in row order, as a new
+    /// span at the end.
+    fn reindex(&mut self, stencils: &Stencils, replaced: &[usize], touched: &[u32]) {
+        let mut is_replaced = vec![false; stencils.spans.len()];
+        for &r in replaced {
+            is_replaced[r] = true;
+        }
+        let mut fresh: Vec<(u32, u32, u32)> = replaced
+            .iter()
+            .flat_map(|&r| {
+                range(stencils.spans[r]).map(move |e| (stencils.nodes[e], r as u32, position(e)))
+            })
+            .collect();
+        fresh.sort_unstable();
+        let mut next = 0;
+        for &j in touched {
+            let old = self.range(j as usize);
+            self.holes += old.len();
+            let first = next;
+            while next < fresh.len() && fresh[next].0 == j {
+                next += 1;
+            }
+            let start = position(self.rows.len());
+            let mut new = fresh[first..next].iter().peekable();
+            for k in old {
+                let row = self.rows[k];
+                if is_replaced[row as usize] {
+                    continue;
+                }
+                while let Some(&&(_, r, e)) = new.peek().filter(|f| f.1 < row) {
+                    self.rows.push(r);
+                    self.entries.push(e);
+                    new.next();
+                }
+                let entry = self.entries[k];
+                self.rows.push(row);
+                self.entries.push(entry);
+            }
+            for &(_, r, e) in new {
+                self.rows.push(r);
+                self.entries.push(e);
+            }
+            self.spans[j as usize] = [start, position(self.rows.len())];
         }
     }
 
     /// Memory held by the arrays (bytes).
     pub fn bytes(&self) -> usize {
         use std::mem::size_of_val;
-        size_of_val(&self.offsets[..])
-            + size_of_val(&self.rows[..])
-            + size_of_val(&self.entries[..])
+        size_of_val(&self.spans[..]) + size_of_val(&self.rows[..]) + size_of_val(&self.entries[..])
     }
 }
 
 impl Stencils {
-    /// Builds the CSR arrays from rows of `(node, weight)` pairs, for `node_count` nodes.
+    /// Builds the arrays from rows of `(node, weight)` pairs, for `node_count` nodes.
     pub fn from_rows(rows: &[Vec<(usize, Vec3)>], node_count: usize) -> Stencils {
-        let mut offsets = Vec::with_capacity(rows.len() + 1);
-        offsets.push(0);
+        let mut spans = Vec::with_capacity(rows.len());
         let mut nodes = Vec::new();
         let mut weights = Vec::new();
         for row in rows {
+            let start = position(nodes.len());
             for &(j, g) in row {
                 nodes.push(j as u32);
                 weights.push(g);
             }
-            offsets.push(nodes.len());
+            spans.push([start, position(nodes.len())]);
         }
-        Stencils::indexed(offsets, nodes, weights, node_count)
+        Stencils::indexed(spans, nodes, weights, node_count)
+    }
+
+    /// Row r's positions in `nodes` / `weights`.
+    #[inline]
+    pub fn range(&self, r: usize) -> std::ops::Range<usize> {
+        range(self.spans[r])
+    }
+
+    /// Row r's nodes.
+    pub fn row_nodes(&self, r: usize) -> &[u32] {
+        &self.nodes[self.range(r)]
     }
 
     /// Row r's entries.
     pub fn row(&self, r: usize) -> impl Iterator<Item = (usize, Vec3)> + '_ {
-        (self.offsets[r]..self.offsets[r + 1]).map(|e| (self.nodes[e] as usize, self.weights[e]))
+        self.range(r)
+            .map(|e| (self.nodes[e] as usize, self.weights[e]))
     }
 
-    /// These stencils with the rows `replaced` (`(row, entries)`, in increasing row order)
-    /// swapped in: the other rows are copied in blocks, and the transposed index, if kept,
-    /// rebuilt.
-    pub fn with_rows_replaced<'r>(
-        &self,
+    /// Swaps in the rows `replaced` (`(row, entries)`, in increasing row order): each is
+    /// appended and its old span left as a hole, and the transposed index, if kept, re-indexes
+    /// the nodes of the old and the new rows only. Once the holes pass a quarter of the live
+    /// entries the arrays are compacted in row order.
+    pub fn replace_rows<'r>(
+        &mut self,
         replaced: impl IntoIterator<Item = (usize, &'r [(usize, Vec3)])>,
         node_count: usize,
-    ) -> Stencils {
-        let replaced: Vec<_> = replaced.into_iter().collect();
-        let entries = replaced.iter().fold(self.nodes.len(), |n, &(r, row)| {
-            n + row.len() - (self.offsets[r + 1] - self.offsets[r])
-        });
-        let mut offsets = Vec::with_capacity(self.offsets.len());
-        let mut nodes = Vec::with_capacity(entries);
-        let mut weights = Vec::with_capacity(entries);
-        offsets.push(0);
-        let copy_until = |offsets: &mut Vec<usize>,
-                          nodes: &mut Vec<u32>,
-                          weights: &mut Vec<Vec3>,
-                          from: usize,
-                          to: usize| {
-            let (first, last) = (self.offsets[from], self.offsets[to]);
-            let base = nodes.len();
-            nodes.extend_from_slice(&self.nodes[first..last]);
-            weights.extend_from_slice(&self.weights[first..last]);
-            offsets.extend(self.offsets[from + 1..=to].iter().map(|o| o - first + base));
-        };
-        let mut next = 0;
-        for (r, row) in replaced {
-            assert!(r >= next, "replaced rows must be in increasing order");
-            copy_until(&mut offsets, &mut nodes, &mut weights, next, r);
-            for &(j, g) in row {
-                nodes.push(j as u32);
-                weights.push(g);
-            }
-            offsets.push(nodes.len());
-            next = r + 1;
-        }
-        copy_until(&mut offsets, &mut nodes, &mut weights, next, self.rows());
-        if self.by_node.is_some() {
-            Stencils::indexed(offsets, nodes, weights, node_count)
-        } else {
-            Stencils {
-                offsets,
-                nodes,
-                weights,
-                by_node: None,
-            }
-        }
+    ) {
+        self.swap_rows(replaced, node_count);
     }
 
-    /// The stencils of CSR arrays, with their transposed index.
+    /// [`Self::replace_rows`], returning, when it compacts, the position every entry had
+    /// before, in the new order (for arrays kept beside the entries).
+    fn swap_rows<'r>(
+        &mut self,
+        replaced: impl IntoIterator<Item = (usize, &'r [(usize, Vec3)])>,
+        node_count: usize,
+    ) -> Option<Vec<u32>> {
+        let mut rows = Vec::new();
+        let mut touched = Vec::new();
+        for (r, row) in replaced {
+            assert!(
+                rows.last().is_none_or(|&last| r > last),
+                "replaced rows must be in increasing order"
+            );
+            let old = self.range(r);
+            self.holes += old.len();
+            touched.extend_from_slice(&self.nodes[old]);
+            let start = position(self.nodes.len());
+            for &(j, g) in row {
+                self.nodes.push(j as u32);
+                self.weights.push(g);
+                touched.push(j as u32);
+            }
+            self.spans[r] = [start, position(self.nodes.len())];
+            rows.push(r);
+        }
+        if self.holes * HOLE_FRACTION > self.nodes.len() - self.holes {
+            return Some(self.compact(node_count));
+        }
+        if let Some(mut index) = self.by_node.take() {
+            touched.sort_unstable();
+            touched.dedup();
+            index.reindex(self, &rows, &touched);
+            if index.holes * HOLE_FRACTION > index.rows.len() - index.holes {
+                index = Transposed::of_rows(&self.spans, &self.nodes, node_count, |_| true);
+            }
+            self.by_node = Some(index);
+        }
+        None
+    }
+
+    /// Lays the rows out again in row order without holes, and builds the transposed index
+    /// afresh if one is kept. Returns the old position of every entry, in the new order.
+    fn compact(&mut self, node_count: usize) -> Vec<u32> {
+        let order: Vec<u32> = (0..self.spans.len())
+            .flat_map(|r| self.range(r).map(position))
+            .collect();
+        self.nodes = order.iter().map(|&e| self.nodes[e as usize]).collect();
+        self.weights = order.iter().map(|&e| self.weights[e as usize]).collect();
+        let mut start = 0;
+        for span in &mut self.spans {
+            let end = start + span[1] - span[0];
+            *span = [start, end];
+            start = end;
+        }
+        self.holes = 0;
+        if self.by_node.is_some() {
+            self.by_node = Some(Transposed::of_rows(
+                &self.spans,
+                &self.nodes,
+                node_count,
+                |_| true,
+            ));
+        }
+        order
+    }
+
+    /// The stencils of `spans` over the entry arrays, with their transposed index.
     fn indexed(
-        offsets: Vec<usize>,
+        spans: Vec<[u32; 2]>,
         nodes: Vec<u32>,
         weights: Vec<Vec3>,
         node_count: usize,
     ) -> Stencils {
-        let index = Transposed::of_rows(&offsets, &nodes, node_count, |_| true);
+        let index = Transposed::of_rows(&spans, &nodes, node_count, |_| true);
         Stencils {
-            offsets,
+            spans,
             nodes,
             weights,
             by_node: Some(index),
+            holes: 0,
         }
     }
 
@@ -248,7 +373,7 @@ impl Stencils {
 
     /// The transposed index of the rows `keep` selects.
     pub fn transposed_where(&self, node_count: usize, keep: impl Fn(usize) -> bool) -> Transposed {
-        Transposed::of_rows(&self.offsets, &self.nodes, node_count, keep)
+        Transposed::of_rows(&self.spans, &self.nodes, node_count, keep)
     }
 
     /// Σ_r T_r g_rJ over the rows r of `index` whose stencil holds node J.
@@ -260,7 +385,7 @@ impl Stencils {
         t: impl Fn(usize) -> crate::Mat3,
     ) -> Vec3 {
         let mut f = Vec3::zeros();
-        for k in index.offsets[node]..index.offsets[node + 1] {
+        for k in index.range(node) {
             f += t(index.rows[k] as usize) * self.weights[index.entries[k] as usize];
         }
         f
@@ -269,7 +394,7 @@ impl Stencils {
     /// Memory held by the arrays (bytes).
     pub fn bytes(&self) -> usize {
         use std::mem::size_of_val;
-        size_of_val(&self.offsets[..])
+        size_of_val(&self.spans[..])
             + size_of_val(&self.nodes[..])
             + size_of_val(&self.weights[..])
             + self.by_node.as_ref().map_or(0, Transposed::bytes)
@@ -286,21 +411,19 @@ impl Stencils {
     /// transposed index).
     pub fn rows_using(&self, node: usize) -> impl Iterator<Item = usize> + '_ {
         let index = self.index();
-        index.rows[index.offsets[node]..index.offsets[node + 1]]
-            .iter()
-            .map(|&r| r as usize)
+        index.rows[index.range(node)].iter().map(|&r| r as usize)
     }
 
     /// Number of rows.
     pub fn rows(&self) -> usize {
-        self.offsets.len() - 1
+        self.spans.len()
     }
 
     /// Σ_J a_J ⊗ g_rJ for row r: the gradient of the nodal field `a` at that row.
     #[inline]
     pub fn gradient(&self, row: usize, a: &[Vec3]) -> crate::Mat3 {
         let mut m = crate::Mat3::zeros();
-        for e in self.offsets[row]..self.offsets[row + 1] {
+        for e in self.range(row) {
             m += a[self.nodes[e] as usize] * self.weights[e].transpose();
         }
         m
@@ -311,7 +434,7 @@ impl Stencils {
     pub fn gradients(&self, row: usize, a: &[Vec3], b: &[Vec3]) -> (crate::Mat3, crate::Mat3) {
         let mut ga = crate::Mat3::zeros();
         let mut gb = crate::Mat3::zeros();
-        for e in self.offsets[row]..self.offsets[row + 1] {
+        for e in self.range(row) {
             let j = self.nodes[e] as usize;
             let g = self.weights[e].transpose();
             ga += a[j] * g;
@@ -355,23 +478,29 @@ impl ImageStencils {
     /// Row r's entries.
     pub fn row(&self, r: usize) -> Vec<(usize, u8, Vec3)> {
         let s = &self.stencils;
-        (s.offsets[r]..s.offsets[r + 1])
+        s.range(r)
             .map(|e| (s.nodes[e] as usize, self.images[e], s.weights[e]))
             .collect()
     }
 
-    /// These stencils with the rows `replaced` (`(row, entries)`, in increasing row order).
-    pub fn with_rows_replaced<'r>(
-        &self,
+    /// Swaps in the rows `replaced` (`(row, entries)`, in increasing row order), in place as
+    /// [`Stencils::replace_rows`] does.
+    pub fn replace_rows<'r>(
+        &mut self,
         replaced: impl IntoIterator<Item = (usize, &'r [(usize, u8, Vec3)])>,
         node_count: usize,
-    ) -> ImageStencils {
-        let mut rows: Vec<Vec<(usize, u8, Vec3)>> =
-            (0..self.stencils.rows()).map(|r| self.row(r)).collect();
-        for (r, row) in replaced {
-            rows[r] = row.to_vec();
+    ) {
+        let replaced: Vec<(usize, Vec<(usize, Vec3)>)> = replaced
+            .into_iter()
+            .map(|(r, row)| {
+                self.images.extend(row.iter().map(|&(_, image, _)| image));
+                (r, row.iter().map(|&(j, _, g)| (j, g)).collect())
+            })
+            .collect();
+        let direct = replaced.iter().map(|(r, row)| (*r, &row[..]));
+        if let Some(order) = self.stencils.swap_rows(direct, node_count) {
+            self.images = order.iter().map(|&e| self.images[e as usize]).collect();
         }
-        ImageStencils::from_rows(&rows, node_count)
     }
 
     /// Adds row r's image terms to the gradients of the positions `x` and velocities `v`:
@@ -386,7 +515,7 @@ impl ImageStencils {
         (gx, gv): (&mut crate::Mat3, &mut crate::Mat3),
     ) {
         let s = &self.stencils;
-        for e in s.offsets[row]..s.offsets[row + 1] {
+        for e in s.range(row) {
             let (j, image) = (s.nodes[e] as usize, self.images[e]);
             let g = s.weights[e].transpose();
             *gx += symmetry.point(image, x[j]) * g;
@@ -401,7 +530,7 @@ impl ImageStencils {
         let s = &self.stencils;
         let index = s.index();
         let mut f = Vec3::zeros();
-        for k in index.offsets[node]..index.offsets[node + 1] {
+        for k in index.range(node) {
             let row = index.rows[k] as usize;
             let e = index.entries[k] as usize;
             f += Symmetry::vector(self.images[e], t(row) * s.weights[e]);
@@ -548,7 +677,7 @@ impl NodalIntegration {
             .iter()
             .zip(&means)
             .map(|(&(i, row), &mean)| (i, if mean { &[][..] } else { row }));
-        self.points = self.points.with_rows_replaced(stored, n);
+        self.points.replace_rows(stored, n);
         self.point_gather = self.points.transposed_where(n, |_| true);
     }
 
@@ -620,7 +749,7 @@ impl NodalIntegration {
     /// The node of every entry of point i's stored row, then, for a mean row (stored empty),
     /// of every entry of its living sub-cells' rows (repeats included).
     fn point_entries(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
-        let stored = &self.points.nodes[self.points.offsets[i]..self.points.offsets[i + 1]];
+        let stored = self.points.row_nodes(i);
         let cells = if self.mean_rows[i] {
             self.subcell_offsets[i]..self.subcell_offsets[i + 1]
         } else {
@@ -632,7 +761,7 @@ impl NodalIntegration {
             .chain(
                 cells
                     .filter(|&k| self.subcell_volume[k] != 0.0)
-                    .flat_map(move |k| &s.nodes[s.offsets[k]..s.offsets[k + 1]]),
+                    .flat_map(move |k| s.row_nodes(k)),
             )
             .map(|&j| j as usize)
     }
@@ -662,7 +791,7 @@ impl NodalIntegration {
         let no_images = |images: &Option<ImageStencils>, row: usize| {
             images
                 .as_ref()
-                .is_none_or(|s| s.stencils.offsets[row] == s.stencils.offsets[row + 1])
+                .is_none_or(|s| s.stencils.range(row).is_empty())
         };
         let cells = self.subcell_offsets[i]..self.subcell_offsets[i + 1];
         if self.volume[i] == 0.0
@@ -743,5 +872,92 @@ mod tests {
         assert!(ni.mean_rows.iter().all(|&m| m));
         assert!(ni.point_gather.rows.is_empty());
         assert!(ni.points.nodes.is_empty());
+    }
+
+    /// A deterministic stream of numbers in [0, 1) for the replacement tests.
+    fn stream(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// A row of up to 12 entries on distinct nodes, some of them with an image.
+    fn random_row(next: &mut impl FnMut() -> f64, nodes: usize) -> Vec<(usize, u8, Vec3)> {
+        let mut row: Vec<(usize, u8, Vec3)> = Vec::new();
+        for _ in 0..(next() * 13.0) as usize {
+            let j = (next() * nodes as f64) as usize;
+            let image = if next() < 0.3 { 1 } else { 0 };
+            if !row.iter().any(|e| (e.0, e.1) == (j, image)) {
+                row.push((j, image, Vec3::new(next() - 0.5, next(), -next())));
+            }
+        }
+        row
+    }
+
+    /// Rows replaced in place, again and again, through re-indexing and compaction, hold the
+    /// rows and gather the forces of stencils built afresh from the same rows, to the bit:
+    /// every node's rows stay in increasing order.
+    #[test]
+    fn replaced_rows_gather_as_a_fresh_build_does() {
+        let (rows, nodes) = (300, 60);
+        let mut next = stream(7);
+        let mut current: Vec<Vec<(usize, u8, Vec3)>> =
+            (0..rows).map(|_| random_row(&mut next, nodes)).collect();
+        let direct = |rows: &[Vec<(usize, u8, Vec3)>]| -> Vec<Vec<(usize, Vec3)>> {
+            rows.iter()
+                .map(|r| r.iter().map(|&(j, _, g)| (j, g)).collect())
+                .collect()
+        };
+        let mut stencils = Stencils::from_rows(&direct(&current), nodes);
+        let mut images = ImageStencils::from_rows(&current, nodes);
+        let tensor = |r: usize| {
+            let a = r as f64;
+            crate::Mat3::new(
+                1.0 + a,
+                0.3,
+                -a,
+                0.7 * a,
+                2.0,
+                0.1,
+                -0.2,
+                a.sqrt(),
+                1.0 / (1.0 + a),
+            )
+        };
+        let mut compactions = 0;
+        for _ in 0..40 {
+            let chosen: Vec<usize> = (0..rows).filter(|_| next() < 0.08).collect();
+            for &r in &chosen {
+                current[r] = random_row(&mut next, nodes);
+            }
+            let holes = stencils.holes;
+            let fresh_direct = direct(&current);
+            stencils.replace_rows(chosen.iter().map(|&r| (r, &fresh_direct[r][..])), nodes);
+            images.replace_rows(chosen.iter().map(|&r| (r, &current[r][..])), nodes);
+            if stencils.holes < holes {
+                compactions += 1;
+            }
+            let fresh = Stencils::from_rows(&fresh_direct, nodes);
+            let fresh_images = ImageStencils::from_rows(&current, nodes);
+            for r in 0..rows {
+                assert!(stencils.row(r).eq(fresh.row(r)));
+                assert_eq!(images.row(r), fresh_images.row(r));
+            }
+            for j in 0..nodes {
+                assert!(stencils.rows_using(j).eq(fresh.rows_using(j)));
+                assert_eq!(stencils.gather(j, tensor), fresh.gather(j, tensor));
+                assert_eq!(images.gather(j, tensor), fresh_images.gather(j, tensor));
+            }
+            assert!(stencils.holes * HOLE_FRACTION <= stencils.nodes.len() - stencils.holes);
+        }
+        assert!(compactions > 0, "the test should reach a compaction");
+        assert!(
+            stencils.holes > 0,
+            "the test should end between compactions"
+        );
     }
 }

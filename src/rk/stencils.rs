@@ -251,9 +251,7 @@ pub fn smoothed_rows(
                 let vk = integration.subcell_volume[k];
                 if unchanged.is_some_and(|u| u(i, e)) {
                     let current = &integration.subcells;
-                    let row: Vec<(usize, Vec3)> = (current.offsets[k]..current.offsets[k + 1])
-                        .map(|n| (current.nodes[n] as usize, current.weights[n]))
-                        .collect();
+                    let row: Vec<(usize, Vec3)> = current.row(k).collect();
                     for &(j, g) in &row {
                         *point.entry((j, 0)).or_insert_with(Vec3::zeros) += g * vk;
                     }

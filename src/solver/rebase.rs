@@ -207,7 +207,7 @@ pub(super) fn rebase(
     }
     let offsets = ni.subcell_offsets.clone();
     let offsets = &offsets;
-    ni.subcells = ni.subcells.with_rows_replaced(
+    ni.subcells.replace_rows(
         points.iter().zip(&cell_rows).flat_map(|(&i, rows)| {
             rows.iter()
                 .enumerate()
@@ -220,14 +220,14 @@ pub(super) fn rebase(
         let point_images = ni
             .point_images
             .get_or_insert_with(|| empty(ni.points.rows()));
-        *point_images = point_images.with_rows_replaced(
+        point_images.replace_rows(
             points.iter().zip(&point_rows).map(|(&i, r)| (i, &r.1[..])),
             n,
         );
         let subcell_images = ni
             .subcell_images
             .get_or_insert_with(|| empty(ni.subcells.rows()));
-        *subcell_images = subcell_images.with_rows_replaced(
+        subcell_images.replace_rows(
             points.iter().zip(&cell_rows).flat_map(|(&i, rows)| {
                 rows.iter()
                     .enumerate()

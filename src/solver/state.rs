@@ -445,9 +445,8 @@ impl State {
         // piece once, with its mirror images.
         let image_links = ni.point_images.iter().flat_map(|images| {
             let rows = &images.stencils;
-            (0..rows.rows()).flat_map(move |i| {
-                (rows.offsets[i]..rows.offsets[i + 1]).map(move |e| (i, rows.nodes[e] as usize))
-            })
+            (0..rows.rows())
+                .flat_map(move |i| rows.row_nodes(i).iter().map(move |&j| (i, j as usize)))
         });
         let stencil_links = point_links.chain(image_links);
         let map_links = self.approximation.rk_map().into_iter().flat_map(|rk| {

@@ -123,7 +123,7 @@ impl LiveStencils {
         )?;
         let n = mesh.nodes.len();
         let offsets = &ni.subcell_offsets;
-        ni.subcells = ni.subcells.with_rows_replaced(
+        ni.subcells.replace_rows(
             points.iter().zip(&rows).flat_map(|(&i, r)| {
                 r.cells
                     .iter()
@@ -137,7 +137,7 @@ impl LiveStencils {
             let point_images = ni
                 .point_images
                 .get_or_insert_with(|| empty(ni.points.rows()));
-            *point_images = point_images.with_rows_replaced(
+            point_images.replace_rows(
                 points
                     .iter()
                     .zip(&rows)
@@ -147,7 +147,7 @@ impl LiveStencils {
             let subcell_images = ni
                 .subcell_images
                 .get_or_insert_with(|| empty(ni.subcells.rows()));
-            *subcell_images = subcell_images.with_rows_replaced(
+            subcell_images.replace_rows(
                 points.iter().zip(&rows).flat_map(|(&i, r)| {
                     r.cell_images
                         .iter()
