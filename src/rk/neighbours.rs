@@ -201,7 +201,7 @@ impl<'a> Neighbours<'a> {
 
     /// The shape function values at `x` (basis scale `scale`) of the nodes among `candidates`
     /// (sorted; from [`Neighbours::near_box`]) whose support covers it: fills `near` with the
-    /// nodes and `phi` with their values.
+    /// positions of those nodes in `candidates` and `phi` with their values.
     pub fn values_among(
         &self,
         x: Vec3,
@@ -211,8 +211,11 @@ impl<'a> Neighbours<'a> {
         phi: &mut Vec<f64>,
     ) -> Result<(), IllConditioned> {
         near.clear();
-        near.extend(candidates.iter().copied().filter(|&j| self.covers(j, x)));
-        let candidate = |k: usize| (self.positions[near[k]], &self.support[near[k]]);
+        near.extend((0..candidates.len()).filter(|&k| self.covers(candidates[k], x)));
+        let candidate = |k: usize| {
+            let c = candidates[near[k]];
+            (self.positions[c], &self.support[c])
+        };
         evaluate(x, scale, near.len(), candidate, phi, None)
     }
 

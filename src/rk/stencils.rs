@@ -64,12 +64,23 @@ pub fn octant_face_points(x: &[Vec3; 8], corner: usize) -> [FacePoint; 24] {
     out
 }
 
-/// Calls `add(J, image, Φ_J(x))` for the coupled shape functions at face point `fp` of the
-/// element with nodes `hex`: Φ_J = (1 − R) N_J + R φ_J (`docs/method.md#coupling`), R(x) =
-/// Σ_b N_b(x) R_b the element's interpolation of the nodal coupling field (R ≡ 1 without one);
-/// `image` is 0 for a node, else the mirror image of it the kernel is ([`Neighbours::source`]).
-/// The RK functions are evaluated only where R(x) > 0, over the kernel neighbours among
-/// `candidates` (the octant's, [`octant_candidates`]); `scale` is their basis scaling.
+/// Where a coupled shape function value belongs: the FE part of the element's corner b, or
+/// the RK part of the candidate at position k of the octant's candidates.
+#[derive(Clone, Copy, Debug)]
+enum Entry {
+    /// The element's node b.
+    Corner(usize),
+    /// The candidate `candidates[k]`.
+    Candidate(usize),
+}
+
+/// Calls `add(entry, f)` for the coupled shape functions at face point `fp` of the element
+/// with nodes `hex`: Φ_J = (1 − R) N_J + R φ_J (`docs/method.md#coupling`), R(x) =
+/// Σ_b N_b(x) R_b the element's interpolation of the nodal coupling field (R ≡ 1 without one),
+/// each part named by its [`Entry`]: (1 − R) N_b for every corner b, R φ_J for every candidate
+/// whose kernel covers the point. The RK functions are evaluated only where R(x) > 0, over the
+/// kernel neighbours among `candidates` (the octant's, [`octant_candidates`]); `scale` is
+/// their basis scaling.
 #[allow(clippy::too_many_arguments)]
 fn coupled_values(
     neighbours: Option<&Neighbours>,
@@ -79,21 +90,20 @@ fn coupled_values(
     fp: &FacePoint,
     coupling: Option<&[f64]>,
     scratch: &mut (Vec<usize>, Vec<f64>),
-    mut add: impl FnMut(usize, u8, f64),
+    mut add: impl FnMut(Entry, f64),
 ) -> Result<(), IllConditioned> {
     let r = coupling.map_or(1.0, |c| (0..8).map(|b| fp.shape[b] * c[hex[b]]).sum());
     if r < 1.0 {
         for b in 0..8 {
-            add(hex[b], 0, (1.0 - r) * fp.shape[b]);
+            add(Entry::Corner(b), (1.0 - r) * fp.shape[b]);
         }
     }
     if r > 0.0 {
         let (near, phi) = scratch;
         let neighbours = neighbours.expect("R > 0 needs RK supports");
         neighbours.values_among(fp.position, scale, candidates, near, phi)?;
-        for (&c, &f) in near.iter().zip(phi.iter()) {
-            let (j, image) = neighbours.source(c);
-            add(j, image, r * f);
+        for (&k, &f) in near.iter().zip(phi.iter()) {
+            add(Entry::Candidate(k), r * f);
         }
     }
     Ok(())
@@ -188,10 +198,10 @@ pub struct PointRows {
     pub cell_images: ImageRows,
 }
 
-/// A row accumulated by (node, image), split into its node and image entries, each weight
-/// divided by `volume`.
-fn split_row(row: std::collections::BTreeMap<(usize, u8), Vec3>, volume: f64) -> (Row, ImageRow) {
-    let mut direct = Vec::with_capacity(row.len());
+/// A row accumulated by (node, image), in increasing order, split into its node and image
+/// entries, each weight divided by `volume`.
+fn split_row(row: impl IntoIterator<Item = ((usize, u8), Vec3)>, volume: f64) -> (Row, ImageRow) {
+    let mut direct = Vec::new();
     let mut images = Vec::new();
     for ((j, image), g) in row {
         if image == 0 {
@@ -233,6 +243,7 @@ pub fn smoothed_rows(
             let adjacent = &adjacent[i];
             let mut scratch = (Vec::new(), Vec::new());
             let mut candidates = Vec::new();
+            let (mut keys, mut candidate_slots, mut sums) = (Vec::new(), Vec::new(), Vec::new());
             let mut point: BTreeMap<(usize, u8), Vec3> = BTreeMap::new();
             let mut rows = PointRows {
                 cells: Vec::with_capacity(adjacent.len()),
@@ -267,7 +278,6 @@ pub fn smoothed_rows(
                     continue;
                 }
                 let hex = &mesh.hexes[e];
-                let mut cell: BTreeMap<(usize, u8), Vec3> = BTreeMap::new();
                 let face_points = octant_face_points(&hex.map(|n| mesh.nodes[n]), a);
                 octant_candidates(
                     neighbours.as_ref(),
@@ -277,6 +287,28 @@ pub fn smoothed_rows(
                     keep,
                     &mut candidates,
                 );
+                // The octant's row is accumulated by (node, image) in slots: the element's
+                // nodes and the candidates' sources, sorted, each once.
+                let source = |c: usize| {
+                    neighbours
+                        .as_ref()
+                        .expect("candidates come from the RK supports")
+                        .source(c)
+                };
+                keys.clear();
+                keys.extend(hex.iter().map(|&j| (j, 0)));
+                keys.extend(candidates.iter().map(|&c| source(c)));
+                keys.sort_unstable();
+                keys.dedup();
+                let slot = |key: (usize, u8)| {
+                    keys.binary_search(&key)
+                        .expect("every entry's key is among the slots")
+                };
+                let corner_slots: [usize; 8] = std::array::from_fn(|b| slot((hex[b], 0)));
+                candidate_slots.clear();
+                candidate_slots.extend(candidates.iter().map(|&c| slot(source(c))));
+                sums.clear();
+                sums.resize(keys.len(), None);
                 for fp in face_points {
                     let found = coupled_values(
                         neighbours.as_ref(),
@@ -286,10 +318,13 @@ pub fn smoothed_rows(
                         &fp,
                         coupling,
                         &mut scratch,
-                        |j, image, f| {
+                        |entry, f| {
                             if f != 0.0 {
-                                *cell.entry((j, image)).or_insert_with(Vec3::zeros) +=
-                                    fp.normal_area * f;
+                                let s = match entry {
+                                    Entry::Corner(b) => corner_slots[b],
+                                    Entry::Candidate(k) => candidate_slots[k],
+                                };
+                                *sums[s].get_or_insert_with(Vec3::zeros) += fp.normal_area * f;
                             }
                         },
                     );
@@ -307,8 +342,12 @@ pub fn smoothed_rows(
                         other => other?,
                     }
                 }
-                for (&key, g) in &cell {
-                    *point.entry(key).or_insert_with(Vec3::zeros) += *g;
+                let cell = keys
+                    .iter()
+                    .zip(&sums)
+                    .filter_map(|(&key, g)| g.map(|g| (key, g)));
+                for (key, g) in cell.clone() {
+                    *point.entry(key).or_insert_with(Vec3::zeros) += g;
                 }
                 let (direct, images) = split_row(cell, vk);
                 rows.cells.push(direct);
@@ -462,7 +501,13 @@ pub fn boundary_integrals(
                         fp,
                         coupling,
                         &mut scratch,
-                        |j, _, f| boundary[j] += fp.normal_area * f,
+                        |entry, f| {
+                            let j = match entry {
+                                Entry::Corner(b) => hex[b],
+                                Entry::Candidate(k) => neighbours.source(candidates[k]).0,
+                            };
+                            boundary[j] += fp.normal_area * f
+                        },
                     )?;
                 }
             }
