@@ -2,7 +2,7 @@
 //!
 //! Every node is an integration point I with the volume V_I of its nodal domain (the union of
 //! the octants at I of the adjacent hexahedra) and a stencil of reference-gradient weights
-//! g_IJ, stored in CSR form ([`Stencils`]), so that
+//! g_IJ, stored as spans of flat entry arrays ([`Stencils`]), so that
 //!
 //! F_I = Σ_J x_J ⊗ g_IJ,    f_J^int = Σ_I V_I P_I g_IJ   (P the first Piola–Kirchhoff stress).
 //!
