@@ -287,6 +287,8 @@ impl Stencils {
         node_count: usize,
     ) -> Option<Vec<u32>> {
         let mut rows = Vec::new();
+        // The nodes of the old and new rows, which the transposed index (if kept) re-indexes.
+        let indexed = self.by_node.is_some();
         let mut touched = Vec::new();
         for (r, row) in replaced {
             assert!(
@@ -295,14 +297,18 @@ impl Stencils {
             );
             let old = self.range(r);
             self.holes += old.len();
-            touched.extend_from_slice(&self.nodes[old]);
+            if indexed {
+                touched.extend_from_slice(&self.nodes[old]);
+            }
             let start = position(self.nodes.len());
             for &(j, g) in row {
                 self.nodes.push(j as u32);
                 self.weights.push(g);
-                touched.push(j as u32);
             }
             self.spans[r] = [start, position(self.nodes.len())];
+            if indexed {
+                touched.extend_from_slice(&self.nodes[self.range(r)]);
+            }
             rows.push(r);
         }
         if self.holes * HOLE_FRACTION > self.nodes.len() - self.holes {
