@@ -156,6 +156,8 @@ pub struct RunSummary {
     pub energies: Energies,
     /// Largest energy balance error seen in the samples.
     pub max_balance_error: f64,
+    /// Largest internal energy seen in the samples (J).
+    pub peak_internal: f64,
     /// Bounding box of the deformed body at the end (m).
     pub extent: (Vec3, Vec3),
     /// Largest value at the end of each scalar history variable the materials have, and the point
@@ -401,6 +403,7 @@ struct WorkerRun {
     state: State,
     outcome: Outcome,
     max_balance_error: f64,
+    peak_internal: f64,
     wall_seconds: f64,
 }
 
@@ -416,7 +419,7 @@ fn record_steps(
     sinks: &FrameSinks,
 ) -> WorkerRun {
     let start = Instant::now();
-    let mut max_balance_error: f64 = 0.0;
+    let (mut max_balance_error, mut peak_internal) = (0.0, 0.0);
     let mut frames = Frames::new(model);
     let outcome = drive(
         model,
@@ -427,6 +430,7 @@ fn record_steps(
         |event| match event {
             Event::Sample(s, e, balance) => {
                 max_balance_error = balance.max_error();
+                peak_internal = balance.peak_internal();
                 frames.sample(s, e, balance.last_error());
             }
             Event::Frame(s) => {
@@ -445,6 +449,7 @@ fn record_steps(
         state,
         outcome,
         max_balance_error,
+        peak_internal,
         wall_seconds: start.elapsed().as_secs_f64(),
     }
 }
@@ -528,6 +533,7 @@ fn summary(
         wall_seconds: run.wall_seconds,
         energies: state.energies(model),
         max_balance_error: run.max_balance_error,
+        peak_internal: run.peak_internal,
         extent: crate::mesh::bounding_box(&state.motion.x),
         peaks: peaks(model, state),
         frames: stats.frames,
@@ -612,6 +618,8 @@ pub struct Unrecorded {
     pub outcome: Outcome,
     /// Largest energy balance error seen in the samples.
     pub max_balance_error: f64,
+    /// Largest internal energy seen in the samples (J).
+    pub peak_internal: f64,
     /// Wall-clock time of the model build and the step loop (s).
     pub wall_seconds: f64,
 }
@@ -632,12 +640,13 @@ pub fn run_unrecorded(
     };
     let start = Instant::now();
     let (model, mut state) = pool.install(|| loaded.build())?;
-    let mut max_balance_error: f64 = 0.0;
+    let (mut max_balance_error, mut peak_internal) = (0.0, 0.0);
     let stop = AtomicBool::new(false);
     let outcome = pool.install(|| {
         drive(&model, &mut state, &schedule, &stop, None, |event| {
             if let Event::Sample(s, e, balance) = event {
                 max_balance_error = balance.max_error();
+                peak_internal = balance.peak_internal();
                 if !on_sample(&model, s, e) {
                     stop.store(true, Ordering::Relaxed);
                 }
@@ -650,6 +659,7 @@ pub fn run_unrecorded(
         state,
         outcome,
         max_balance_error,
+        peak_internal,
     })
 }
 
@@ -706,6 +716,21 @@ impl std::fmt::Display for RunSummary {
             s.max_balance_error,
             e.defect()
         )?;
+        if let Some(share) = e.stabilization_share(s.peak_internal) {
+            write!(
+                f,
+                "  stabilization work: {:.1} % of the peak internal energy",
+                100.0 * share
+            )?;
+            if share > crate::solver::STABILIZATION_RULE_OF_THUMB {
+                write!(
+                    f,
+                    " (above the {:.0} % rule of thumb for hourglass energy: the deformation varies within the nodal domains more than the mesh resolves)",
+                    100.0 * crate::solver::STABILIZATION_RULE_OF_THUMB
+                )?;
+            }
+            writeln!(f)?;
+        }
         let (lo, hi) = s.extent;
         writeln!(
             f,

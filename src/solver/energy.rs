@@ -52,6 +52,14 @@ impl Energies {
         self.kinetic + self.internal + self.stabilization + self.viscous + self.contact
     }
 
+    /// The stabilization's work over the peak internal energy `peak_internal` (the larger of
+    /// it and this moment's; [`STABILIZATION_RULE_OF_THUMB`]); none before any internal
+    /// energy.
+    pub fn stabilization_share(&self, peak_internal: f64) -> Option<f64> {
+        let peak = peak_internal.max(self.internal);
+        (peak > 0.0).then(|| self.stabilization / peak)
+    }
+
     /// The balance defect E_kin + E_int + E_stab + E_visc + E_contact − E₀ − W_ext (J).
     pub fn defect(&self) -> f64 {
         self.total() - (self.initial + self.external_work)
@@ -73,7 +81,17 @@ pub struct BalanceMonitor {
     scale: f64,
     max_defect: f64,
     last_error: f64,
+    peak_internal: f64,
 }
+
+/// The share of the peak internal energy above which the stabilization's work is reported as
+/// large: the rule of thumb for the hourglass energy of one-point elements, "small relative
+/// to peak internal energy for each part (<10% as a rule-of-thumb)" (LS-DYNA support,
+/// <https://www.dynasupport.com/howtos/element/hourglass>). The sub-cell stabilization plays
+/// the hourglass control's part for nodal integration: it resists the octants' departures
+/// from their point's mean deformation, so a large share says the deformation varies within
+/// the nodal domains more than the mesh resolves.
+pub const STABILIZATION_RULE_OF_THUMB: f64 = 0.10;
 
 impl BalanceMonitor {
     /// Takes a sample; returns its error |defect| / (largest scale so far).
@@ -81,7 +99,13 @@ impl BalanceMonitor {
         self.scale = self.scale.max(e.scale());
         self.max_defect = self.max_defect.max(e.defect().abs());
         self.last_error = ratio(e.defect().abs(), self.scale);
+        self.peak_internal = self.peak_internal.max(e.internal);
         self.last_error
+    }
+
+    /// The largest internal energy of the samples so far (J).
+    pub fn peak_internal(&self) -> f64 {
+        self.peak_internal
     }
 
     /// The error of the last sample: its |defect| over the largest scale so far.
@@ -140,4 +164,28 @@ pub fn fixed_sum<T: Send + std::iter::Sum<T>>(n: usize, f: impl Fn(usize) -> T +
         .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum())
         .collect();
     partial.into_iter().sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The monitor keeps the largest internal energy of its samples, and the stabilization's
+    /// share is its work over that peak (or over the present internal energy, if larger).
+    #[test]
+    fn the_stabilization_share_is_over_the_peak_internal_energy() {
+        let sample = |internal: f64, stabilization: f64| Energies {
+            internal,
+            stabilization,
+            ..Energies::default()
+        };
+        let mut monitor = BalanceMonitor::default();
+        assert_eq!(sample(0.0, 0.0).stabilization_share(0.0), None);
+        for (internal, stabilization) in [(2.0, 0.1), (8.0, 0.4), (5.0, 0.6)] {
+            monitor.record(&sample(internal, stabilization));
+        }
+        assert_eq!(monitor.peak_internal(), 8.0);
+        assert_eq!(sample(5.0, 0.6).stabilization_share(8.0), Some(0.075));
+        assert_eq!(sample(10.0, 2.0).stabilization_share(8.0), Some(0.2));
+    }
 }

@@ -40,7 +40,7 @@ mod stencils;
 mod step;
 pub mod time_step;
 
-pub use energy::{fixed_sum, BalanceMonitor, Energies, EnergyLedger};
+pub use energy::{fixed_sum, BalanceMonitor, Energies, EnergyLedger, STABILIZATION_RULE_OF_THUMB};
 pub use failure::Failure;
 pub use forces::compute_forces;
 pub use model::{Controls, Model, RkSpace, MIN_TIME_STEP_RATIO};

@@ -175,6 +175,10 @@ pub struct SlabRun {
     pub mass_kept: f64,
     /// The mass of the free debris (points without stress) over the body's.
     pub free_mass: f64,
+    /// The energies when the run ended (J): where the projectile's kinetic energy went.
+    pub energies: crate::solver::Energies,
+    /// The largest internal energy of the run (J).
+    pub peak_internal: f64,
 }
 
 impl std::fmt::Display for SlabRun {
@@ -204,7 +208,15 @@ impl std::fmt::Display for SlabRun {
             self.seconds,
             self.debris,
             self.energy_error
-        )
+        )?;
+        if let Some(share) = self.energies.stabilization_share(self.peak_internal) {
+            write!(
+                f,
+                ", stabilization work {:.0} % of the peak internal energy",
+                100.0 * share
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -316,6 +328,8 @@ pub fn slab_run(
         smallest_step: state.clock.dt_smallest.0 / state.clock.dt_first,
         mass_kept: fragments.list.iter().map(|f| f.mass).sum::<f64>() / body,
         free_mass: free / body,
+        energies: state.energies(model),
+        peak_internal: done.peak_internal,
     })
 }
 
@@ -495,7 +509,7 @@ pub fn recht_ipson(runs: &[&SlabRun]) -> Option<(f64, f64)> {
 /// measured residual velocity where a shot of [`HANCHAK_SHOTS`] was fired at it.
 pub fn slab_csv(runs: &[SlabRun]) -> String {
     let mut out = String::from(
-        "striking_m_s,residual_m_s,perforated,decided,final_speed_m_s,travel_m,points,steps,wall_s,energy_error,debris_points,outcome,shot,measured_residual_m_s\n",
+        "striking_m_s,residual_m_s,perforated,decided,final_speed_m_s,travel_m,points,steps,wall_s,energy_error,debris_points,outcome,shot,measured_residual_m_s,internal_energy_j,stabilization_energy_j,contact_energy_j,peak_internal_energy_j\n",
     );
     let compared = against_shots(runs, &HANCHAK_SHOTS);
     for r in runs {
@@ -506,7 +520,7 @@ pub fn slab_csv(runs: &[SlabRun]) -> String {
                 format!("{},{}", c.shot.id, c.shot.residual)
             });
         out += &format!(
-            "{},{:.2},{},{},{:.2},{:.5},{},{},{:.3},{:.3e},{},\"{}\",{shot}\n",
+            "{},{:.2},{},{},{:.2},{:.5},{},{},{:.3},{:.3e},{},\"{}\",{shot},{:.3},{:.3},{:.3},{:.3}\n",
             r.striking,
             r.residual,
             r.perforated,
@@ -518,7 +532,11 @@ pub fn slab_csv(runs: &[SlabRun]) -> String {
             r.seconds,
             r.energy_error,
             r.debris,
-            r.outcome.replace('"', "'")
+            r.outcome.replace('"', "'"),
+            r.energies.internal,
+            r.energies.stabilization,
+            r.energies.contact,
+            r.peak_internal
         );
     }
     out
@@ -614,6 +632,8 @@ mod tests {
             smallest_step: 1.0,
             mass_kept: 1.0,
             free_mass: 0.0,
+            energies: crate::solver::Energies::default(),
+            peak_internal: 0.0,
         }
     }
 
