@@ -725,7 +725,7 @@ impl std::fmt::Display for RunSummary {
             if share > crate::solver::STABILIZATION_RULE_OF_THUMB {
                 write!(
                     f,
-                    " (above the {:.0} % rule of thumb for hourglass energy: the deformation varies within the nodal domains more than the mesh resolves)",
+                    " (above the {:.0} % rule of thumb for hourglass energy: much of the work goes through the stabilization, not the material law)",
                     100.0 * crate::solver::STABILIZATION_RULE_OF_THUMB
                 )?;
             }

@@ -89,8 +89,10 @@ pub struct BalanceMonitor {
 /// to peak internal energy for each part (<10% as a rule-of-thumb)" (LS-DYNA support,
 /// <https://www.dynasupport.com/howtos/element/hourglass>). The sub-cell stabilization plays
 /// the hourglass control's part for nodal integration: it resists the octants' departures
-/// from their point's mean deformation, so a large share says the deformation varies within
-/// the nodal domains more than the mesh resolves.
+/// from their point's mean deformation, so a large share says that much of the work goes
+/// through the stabilization (its factor α and its cap at the flow stress) rather than
+/// through the material law at the points. Refining the mesh need not lower it: on
+/// `plate-punch` it is 55, 61 and 49 % at 14 × 14 × 6, 20 × 20 × 8 and 30 × 30 × 12.
 pub const STABILIZATION_RULE_OF_THUMB: f64 = 0.10;
 
 impl BalanceMonitor {
