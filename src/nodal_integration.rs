@@ -104,8 +104,13 @@ pub struct Stencils {
 pub struct Transposed {
     /// Node J's entries are `spans[J][0]..spans[J][1]`.
     spans: Vec<[u32; 2]>,
-    /// The row of each entry.
-    pub rows: Vec<u32>,
+    /// The row of each entry; empty where [`Self::shift`] gives it.
+    rows: Vec<u32>,
+    /// Set when every row of the stencils is indexed and row r holds the entries
+    /// `r << shift..(r + 1) << shift` (the 8 nodes of an FE octant's row, as every row of an
+    /// FE model has until some row is replaced): an entry's row is then `entry >> shift`, and
+    /// `rows` is not stored (4 bytes an entry).
+    shift: Option<u32>,
     /// The entry's index into the stencils' `nodes` / `weights`.
     pub entries: Vec<u32>,
     /// Entries in no node's span, left by re-indexed nodes.
@@ -127,6 +132,17 @@ fn range([a, b]: [u32; 2]) -> std::ops::Range<usize> {
     a as usize..b as usize
 }
 
+/// The shift s when row r of `spans` spans `r << s..(r + 1) << s` for every r.
+fn uniform_shift(spans: &[[u32; 2]]) -> Option<u32> {
+    let length = spans.first().map(|&[a, b]| b - a)?;
+    let shift = length.checked_ilog2().filter(|&s| 1 << s == length)?;
+    spans
+        .iter()
+        .enumerate()
+        .all(|(r, &[a, b])| a as usize == r << shift && b - a == length)
+        .then_some(shift)
+}
+
 impl Transposed {
     /// The index of the rows `keep` selects of the rows `spans` over the entries' `nodes`.
     fn of_rows(
@@ -136,6 +152,7 @@ impl Transposed {
         keep: impl Fn(usize) -> bool,
     ) -> Transposed {
         let kept: Vec<usize> = (0..spans.len()).filter(|&r| keep(r)).collect();
+        let shift = uniform_shift(spans).filter(|_| kept.len() == spans.len());
         let mut counts = vec![0usize; node_count + 1];
         for &r in &kept {
             for &j in &nodes[range(spans[r])] {
@@ -147,12 +164,14 @@ impl Transposed {
         }
         let total = counts[node_count];
         let mut fill = counts;
-        let mut rows = vec![0u32; total];
+        let mut rows = vec![0u32; if shift.is_some() { 0 } else { total }];
         let mut entries = vec![0u32; total];
         for r in kept {
             for e in range(spans[r]) {
                 let j = nodes[e] as usize;
-                rows[fill[j]] = r as u32;
+                if shift.is_none() {
+                    rows[fill[j]] = r as u32;
+                }
                 entries[fill[j]] = position(e);
                 fill[j] += 1;
             }
@@ -167,15 +186,25 @@ impl Transposed {
         Transposed {
             spans,
             rows,
+            shift,
             entries,
             holes: 0,
         }
     }
 
-    /// Node J's positions in `rows` / `entries`.
+    /// Node J's positions in `entries` (and in the rows of [`Self::row`]).
     #[inline]
     pub fn range(&self, node: usize) -> std::ops::Range<usize> {
         range(self.spans[node])
+    }
+
+    /// The row of position k.
+    #[inline]
+    pub fn row(&self, k: usize) -> usize {
+        match self.shift {
+            Some(shift) => (self.entries[k] >> shift) as usize,
+            None => self.rows[k] as usize,
+        }
     }
 
     /// Re-indexes the nodes `touched` (sorted, distinct: those of the old and the new rows) of
@@ -183,6 +212,10 @@ impl Transposed {
     /// of the other rows and takes those of the replaced rows, merged in row order, as a new
     /// span at the end.
     fn reindex(&mut self, stencils: &Stencils, replaced: &[usize], touched: &[u32]) {
+        if let Some(shift) = self.shift.take() {
+            // The rows are no longer laid out uniformly once some are replaced.
+            self.rows = self.entries.iter().map(|&e| e >> shift).collect();
+        }
         let mut is_replaced = vec![false; stencils.spans.len()];
         for &r in replaced {
             is_replaced[r] = true;
@@ -318,7 +351,7 @@ impl Stencils {
             touched.sort_unstable();
             touched.dedup();
             index.reindex(self, &rows, &touched);
-            if index.holes * HOLE_FRACTION > index.rows.len() - index.holes {
+            if index.holes * HOLE_FRACTION > index.entries.len() - index.holes {
                 index = Transposed::of_rows(&self.spans, &self.nodes, node_count, |_| true);
             }
             self.by_node = Some(index);
@@ -391,8 +424,17 @@ impl Stencils {
         t: impl Fn(usize) -> crate::Mat3,
     ) -> Vec3 {
         let mut f = Vec3::zeros();
-        for k in index.range(node) {
-            f += t(index.rows[k] as usize) * self.weights[index.entries[k] as usize];
+        match index.shift {
+            Some(shift) => {
+                for &e in &index.entries[index.range(node)] {
+                    f += t((e >> shift) as usize) * self.weights[e as usize];
+                }
+            }
+            None => {
+                for k in index.range(node) {
+                    f += t(index.rows[k] as usize) * self.weights[index.entries[k] as usize];
+                }
+            }
         }
         f
     }
@@ -417,7 +459,7 @@ impl Stencils {
     /// transposed index).
     pub fn rows_using(&self, node: usize) -> impl Iterator<Item = usize> + '_ {
         let index = self.index();
-        index.rows[index.range(node)].iter().map(|&r| r as usize)
+        index.range(node).map(|k| index.row(k))
     }
 
     /// Number of rows.
@@ -537,7 +579,7 @@ impl ImageStencils {
         let index = s.index();
         let mut f = Vec3::zeros();
         for k in index.range(node) {
-            let row = index.rows[k] as usize;
+            let row = index.row(k);
             let e = index.entries[k] as usize;
             f += Symmetry::vector(self.images[e], t(row) * s.weights[e]);
         }
@@ -565,8 +607,6 @@ pub struct NodalIntegration {
     pub subcell_volume: Vec<f64>,
     /// Point I owns sub-cells `subcell_offsets[I]..subcell_offsets[I + 1]`.
     pub subcell_offsets: Vec<usize>,
-    /// The owner point of each sub-cell.
-    pub subcell_owner: Vec<u32>,
     /// The point stencils' entries on mirror images of nodes, in a symmetric model with RK
     /// points; none otherwise.
     pub point_images: Option<ImageStencils>,
@@ -616,7 +656,6 @@ impl NodalIntegration {
         let mut subcell_rows = Vec::with_capacity(8 * mesh.hexes.len());
         let mut subcell_volume = Vec::with_capacity(8 * mesh.hexes.len());
         let mut subcell_offsets = Vec::with_capacity(n + 1);
-        let mut subcell_owner = Vec::with_capacity(8 * mesh.hexes.len());
         subcell_offsets.push(0);
         for (i, adj) in adjacent.iter().enumerate() {
             let mut row: Vec<(usize, Vec3)> = Vec::with_capacity(27);
@@ -636,7 +675,6 @@ impl NodalIntegration {
                 }
                 subcell_rows.push(sub);
                 subcell_volume.push(vk);
-                subcell_owner.push(i as u32);
             }
             row.sort_by_key(|(j, _)| *j);
             for entry in &mut row {
@@ -651,7 +689,6 @@ impl NodalIntegration {
             subcells: Stencils::from_rows(&subcell_rows, n),
             subcell_volume,
             subcell_offsets,
-            subcell_owner,
             point_images: None,
             subcell_images: None,
             mean_rows: Vec::new(),
@@ -842,7 +879,6 @@ impl NodalIntegration {
             + size_of_val(&self.volume[..])
             + size_of_val(&self.subcell_volume[..])
             + size_of_val(&self.subcell_offsets[..])
-            + size_of_val(&self.subcell_owner[..])
             + self.point_images.as_ref().map_or(0, ImageStencils::bytes)
             + self.subcell_images.as_ref().map_or(0, ImageStencils::bytes)
             + size_of_val(&self.mean_rows[..])
@@ -876,7 +912,7 @@ mod tests {
         // Every FE point's row is the mean of its octants' rows, so the gather visits none and
         // none is stored.
         assert!(ni.mean_rows.iter().all(|&m| m));
-        assert!(ni.point_gather.rows.is_empty());
+        assert!(ni.point_gather.entries.is_empty());
         assert!(ni.points.nodes.is_empty());
     }
 
