@@ -1002,4 +1002,58 @@ mod tests {
             "the test should end between compactions"
         );
     }
+
+    /// Rows of 8 entries each, laid out in row order, are indexed without storing each
+    /// entry's row, and gather what a sum over the rows in increasing order gives, to the bit;
+    /// once a row is replaced the index stores its rows and still gathers as a fresh build.
+    /// Rows of other lengths keep their rows.
+    #[test]
+    fn uniform_rows_are_indexed_without_their_rows() {
+        let (rows, nodes) = (200, 40);
+        let mut next = stream(11);
+        let mut row_of_eight = || -> Vec<(usize, Vec3)> {
+            let mut row: Vec<(usize, Vec3)> = Vec::new();
+            while row.len() < 8 {
+                let j = (next() * nodes as f64) as usize;
+                if !row.iter().any(|e| e.0 == j) {
+                    row.push((j, Vec3::new(next() - 0.5, next(), -next())));
+                }
+            }
+            row
+        };
+        let mut current: Vec<Vec<(usize, Vec3)>> = (0..rows).map(|_| row_of_eight()).collect();
+        let tensor = |r: usize| crate::Mat3::from_fn(|a, b| 1.0 / (1.0 + (r + 3 * a + b) as f64));
+        let by_rows = |rows: &[Vec<(usize, Vec3)>], j: usize| {
+            let mut f = Vec3::zeros();
+            for (r, row) in rows.iter().enumerate() {
+                for &(k, g) in row {
+                    if k == j {
+                        f += tensor(r) * g;
+                    }
+                }
+            }
+            f
+        };
+        let mut stencils = Stencils::from_rows(&current, nodes);
+        let index = stencils.index();
+        assert_eq!(index.shift, Some(3));
+        assert!(index.rows.is_empty() && !index.entries.is_empty());
+        for j in 0..nodes {
+            assert_eq!(stencils.gather(j, tensor), by_rows(&current, j));
+        }
+        current[17] = row_of_eight();
+        stencils.replace_rows([(17, &current[17][..])], nodes);
+        let index = stencils.index();
+        assert_eq!(index.shift, None);
+        assert_eq!(index.rows.len(), index.entries.len());
+        let fresh = Stencils::from_rows(&current, nodes);
+        assert_eq!(fresh.index().shift, Some(3));
+        for j in 0..nodes {
+            assert!(stencils.rows_using(j).eq(fresh.rows_using(j)));
+            assert_eq!(stencils.gather(j, tensor), fresh.gather(j, tensor));
+            assert_eq!(stencils.gather(j, tensor), by_rows(&current, j));
+        }
+        current[5].pop();
+        assert_eq!(Stencils::from_rows(&current, nodes).index().shift, None);
+    }
 }
