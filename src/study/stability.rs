@@ -171,7 +171,7 @@ pub fn stability_sweep(
 /// The stability table: one row per run.
 pub fn stability_csv(runs: &[StabilityRun]) -> String {
     let mut out = String::from(
-        "striking_m_s,treatment,completed,failure,failure_time_s,outcome,perforated,residual_m_s,measured_residual_m_s,wall_s,steps,smallest_step_ratio,mass_kept,free_debris_mass,energy_error,points\n",
+        "striking_m_s,treatment,completed,failure,failure_time_s,outcome,perforated,residual_m_s,measured_residual_m_s,wall_s,steps,smallest_step_ratio,mass_kept,free_debris_mass,energy_error,points,stabilization_share\n",
     );
     for r in runs {
         let s = &r.run;
@@ -179,7 +179,7 @@ pub fn stability_csv(runs: &[StabilityRun]) -> String {
             (c.to_string(), format!("{t:.6e}"))
         });
         out += &format!(
-            "{},{},{},{cause},{time},\"{}\",{},{:.2},{},{:.3},{},{:.4e},{:.12},{:.6},{:.3e},{}\n",
+            "{},{},{},{cause},{time},\"{}\",{},{:.2},{},{:.3},{},{:.4e},{:.12},{:.6},{:.3e},{},{}\n",
             s.striking,
             r.treatment.name(),
             r.completed(),
@@ -194,6 +194,9 @@ pub fn stability_csv(runs: &[StabilityRun]) -> String {
             s.free_mass,
             s.energy_error,
             s.points,
+            s.energies
+                .stabilization_share(s.peak_internal)
+                .map_or(String::new(), |share| format!("{share:.4}")),
         );
     }
     out
