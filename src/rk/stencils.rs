@@ -4,7 +4,6 @@
 
 use super::{IllConditioned, Neighbours, Support};
 use crate::nodal_integration::StencilRows;
-use crate::symmetry::Symmetry;
 use crate::Vec3;
 
 /// One quadrature point on the boundary of an octant: its position and its area-weighted
@@ -154,12 +153,13 @@ pub fn smoothed_stencils(
 ) -> Result<(StencilRows, StencilRows), IllConditioned> {
     let all: Vec<usize> = (0..mesh.nodes.len()).collect();
     let adjacent = mesh.node_elements();
+    let neighbours = (!support.is_empty()).then(|| Neighbours::new(&mesh.nodes, support));
     let per_point = smoothed_rows(
         mesh,
         &adjacent,
         integration,
         support,
-        &Symmetry::default(),
+        neighbours.as_ref(),
         coupling,
         None,
         &all,
@@ -216,9 +216,10 @@ fn split_row(row: impl IntoIterator<Item = ((usize, u8), Vec3)>, volume: f64) ->
 /// The rows of [`smoothed_stencils`] for the points `points` only. With `links`
 /// ([`crate::fracture`]), dead elements leave empty sub-cell rows and RK functions keep only
 /// the neighbours linked to the point; `integration` then holds the volumes of the living
-/// octants. Without RK supports (`support` empty) every R must be 0. `adjacent` is the mesh's
-/// [`crate::mesh::Mesh::node_elements`]. With `symmetry` planes, kernels crossing them bring
-/// the mirror images of their nodes ([`Neighbours::with_images`]). With `unchanged`, the
+/// octants. Without RK supports (`support` empty, `neighbours` none) every R must be 0.
+/// `adjacent` is the mesh's [`crate::mesh::Mesh::node_elements`]. `neighbours` is the search
+/// over the nodes and their supports; in a symmetric model it holds the mirror images of the
+/// nodes whose kernels cross a plane ([`Neighbours::with_images`]). With `unchanged`, the
 /// octants (point, element) it names keep their rows in `integration.subcells` (a conversion
 /// changes only the octants of the elements whose nodes' R changed).
 #[allow(clippy::too_many_arguments)]
@@ -227,7 +228,7 @@ pub fn smoothed_rows(
     adjacent: &[Vec<(usize, usize)>],
     integration: &crate::nodal_integration::NodalIntegration,
     support: &[Support],
-    symmetry: &Symmetry,
+    neighbours: Option<&Neighbours>,
     coupling: Option<&[f64]>,
     links: Option<&crate::fracture::FractureState>,
     points: &[usize],
@@ -235,8 +236,6 @@ pub fn smoothed_rows(
 ) -> Result<Vec<PointRows>, IllConditioned> {
     use rayon::prelude::*;
     use std::collections::BTreeMap;
-    let neighbours =
-        (!support.is_empty()).then(|| Neighbours::with_images(&mesh.nodes, support, symmetry));
     points
         .par_iter()
         .map(|&i| {
@@ -280,7 +279,7 @@ pub fn smoothed_rows(
                 let hex = &mesh.hexes[e];
                 let face_points = octant_face_points(&hex.map(|n| mesh.nodes[n]), a);
                 octant_candidates(
-                    neighbours.as_ref(),
+                    neighbours,
                     &face_points,
                     hex,
                     coupling,
@@ -291,7 +290,6 @@ pub fn smoothed_rows(
                 // nodes and the candidates' sources, sorted, each once.
                 let source = |c: usize| {
                     neighbours
-                        .as_ref()
                         .expect("candidates come from the RK supports")
                         .source(c)
                 };
@@ -311,7 +309,7 @@ pub fn smoothed_rows(
                 sums.resize(keys.len(), None);
                 for fp in face_points {
                     let found = coupled_values(
-                        neighbours.as_ref(),
+                        neighbours,
                         scale,
                         &candidates,
                         hex,
@@ -372,7 +370,8 @@ pub fn nodal_values(
     coupling: Option<&[f64]>,
 ) -> Result<Vec<Vec<(usize, f64)>>, IllConditioned> {
     let all: Vec<usize> = (0..nodes.len()).collect();
-    let rows = nodal_value_rows(nodes, support, &Symmetry::default(), coupling, None, &all)?;
+    let neighbours = Neighbours::new(nodes, support);
+    let rows = nodal_value_rows(nodes, support, &neighbours, coupling, None, &all)?;
     Ok(rows.into_iter().map(|r| r.nodes).collect())
 }
 
@@ -386,21 +385,21 @@ pub struct MapRow {
     pub images: Vec<(usize, u8, f64)>,
 }
 
-/// The rows of [`nodal_values`] for the nodes `which` only, with the mirror images of nodes
-/// across the planes of `symmetry`. With `links` ([`crate::fracture`]) a node's RK functions
+/// The rows of [`nodal_values`] for the nodes `which` only; `neighbours` is the search over
+/// the nodes and their supports, with the mirror images of nodes across the symmetry planes
+/// in a symmetric model ([`Neighbours::with_images`]). With `links` ([`crate::fracture`]) a node's RK functions
 /// keep only its linked neighbours (an image, as its node); a node left with too few of them
 /// for a linear basis (eroded, or failed among failed ones) gets the identity row: it moves
 /// with its own coefficient.
 pub fn nodal_value_rows(
     nodes: &[Vec3],
     support: &[Support],
-    symmetry: &Symmetry,
+    neighbours: &Neighbours,
     coupling: Option<&[f64]>,
     links: Option<&crate::fracture::FractureState>,
     which: &[usize],
 ) -> Result<Vec<MapRow>, IllConditioned> {
     use rayon::prelude::*;
-    let neighbours = Neighbours::with_images(nodes, support, symmetry);
     let identity = |i: usize| MapRow {
         nodes: vec![(i, 1.0)],
         images: Vec::new(),

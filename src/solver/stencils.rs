@@ -110,12 +110,15 @@ impl LiveStencils {
         }
         let support = model.rk.as_ref().map_or(&[][..], |rk| &rk.support[..]);
         let symmetry = &model.symmetry;
+        // One search over the nodes and their supports serves the octants' rows and Λ's.
+        let neighbours = (!support.is_empty())
+            .then(|| crate::rk::Neighbours::with_images(&mesh.nodes, support, symmetry));
         let rows = crate::rk::smoothed_rows(
             mesh,
             adjacent,
             ni,
             support,
-            symmetry,
+            neighbours.as_ref(),
             Some(coupling),
             links,
             points,
@@ -174,7 +177,9 @@ impl LiveStencils {
         let lambda = crate::rk::nodal_value_rows(
             &mesh.nodes,
             support,
-            symmetry,
+            neighbours
+                .as_ref()
+                .expect("a model with R > 0 has RK supports"),
             Some(coupling),
             links,
             nodes,
