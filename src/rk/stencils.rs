@@ -387,10 +387,10 @@ pub struct MapRow {
 
 /// The rows of [`nodal_values`] for the nodes `which` only; `neighbours` is the search over
 /// the nodes and their supports, with the mirror images of nodes across the symmetry planes
-/// in a symmetric model ([`Neighbours::with_images`]). With `links` ([`crate::fracture`]) a node's RK functions
-/// keep only its linked neighbours (an image, as its node); a node left with too few of them
-/// for a linear basis (eroded, or failed among failed ones) gets the identity row: it moves
-/// with its own coefficient.
+/// in a symmetric model ([`Neighbours::with_images`]). With `links` ([`crate::fracture`]) a
+/// node's RK functions keep only its linked neighbours (an image, as its node); a node left
+/// with too few of them for a linear basis (eroded, or failed among failed ones) gets the
+/// identity row: it moves with its own coefficient.
 pub fn nodal_value_rows(
     nodes: &[Vec3],
     support: &[Support],
