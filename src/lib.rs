@@ -26,6 +26,7 @@ pub mod fracture;
 pub mod frame;
 pub mod gmsh;
 pub mod keyword;
+pub mod mat3;
 pub mod material;
 pub mod material_point;
 pub mod mesh;

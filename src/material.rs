@@ -213,10 +213,11 @@ impl Material {
     /// Rotates the stress and every tensor of the history by the incremental rotation `q`
     /// (σ ← Q σ Qᵀ): the Jaumann part of the update.
     pub fn rotate(&self, sigma: &mut Mat3, history: &mut [f64], q: &Mat3) {
-        *sigma = q * *sigma * q.transpose();
+        *sigma = crate::mat3::mul_transposed(&crate::mat3::mul(q, sigma), q);
         if let Material::Bcj(_) = self {
             let a = bcj::alpha(history);
-            bcj::set_alpha(history, &(q * a * q.transpose()));
+            let rotated = crate::mat3::mul_transposed(&crate::mat3::mul(q, &a), q);
+            bcj::set_alpha(history, &rotated);
         }
     }
 

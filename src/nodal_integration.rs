@@ -423,20 +423,25 @@ impl Stencils {
         node: usize,
         t: impl Fn(usize) -> crate::Mat3,
     ) -> Vec3 {
-        let mut f = Vec3::zeros();
+        let mut f = [0.0; 3];
         match index.shift {
             Some(shift) => {
                 for &e in &index.entries[index.range(node)] {
-                    f += t((e >> shift) as usize) * self.weights[e as usize];
+                    crate::mat3::add_mul_vector(
+                        &mut f,
+                        &t((e >> shift) as usize),
+                        &self.weights[e as usize],
+                    );
                 }
             }
             None => {
-                for k in index.range(node) {
-                    f += t(index.rows[k] as usize) * self.weights[index.entries[k] as usize];
+                let span = index.range(node);
+                for (&r, &e) in index.rows[span.clone()].iter().zip(&index.entries[span]) {
+                    crate::mat3::add_mul_vector(&mut f, &t(r as usize), &self.weights[e as usize]);
                 }
             }
         }
-        f
+        Vec3::from(f)
     }
 
     /// Memory held by the arrays (bytes).
@@ -478,17 +483,28 @@ impl Stencils {
     }
 
     /// The gradients of two nodal fields at row r in one pass: (Σ a_J ⊗ g_rJ, Σ b_J ⊗ g_rJ).
+    ///
+    /// Written over plain column arrays (nalgebra's matrices are column-major), with the
+    /// products and sums in the order of `ga += a_J gᵀ`, so the result is the same to the bit
+    /// at about a third of the instructions of the matrix expression.
     #[inline]
     pub fn gradients(&self, row: usize, a: &[Vec3], b: &[Vec3]) -> (crate::Mat3, crate::Mat3) {
-        let mut ga = crate::Mat3::zeros();
-        let mut gb = crate::Mat3::zeros();
-        for e in self.range(row) {
-            let j = self.nodes[e] as usize;
-            let g = self.weights[e].transpose();
-            ga += a[j] * g;
-            gb += b[j] * g;
+        let span = self.range(row);
+        let mut ga = [[0.0; 3]; 3];
+        let mut gb = [[0.0; 3]; 3];
+        for (&j, g) in self.nodes[span.clone()].iter().zip(&self.weights[span]) {
+            let (aj, bj) = (&a[j as usize], &b[j as usize]);
+            for c in 0..3 {
+                for r in 0..3 {
+                    ga[c][r] += aj[r] * g[c];
+                    gb[c][r] += bj[r] * g[c];
+                }
+            }
         }
-        (ga, gb)
+        (
+            crate::Mat3::from_column_slice(ga.as_flattened()),
+            crate::Mat3::from_column_slice(gb.as_flattened()),
+        )
     }
 
     /// Σ_r T_r g_rJ over the rows r whose stencil holds node J: the force that the row tensors

@@ -22,6 +22,7 @@ use rayon::prelude::*;
 use super::state::{PointWork, Works};
 use super::time_step::smallest_stretch;
 use super::{is_positive, Failure, Model, State};
+use crate::mat3;
 use crate::material::{self, Material};
 use crate::nodal_integration::NodalIntegration;
 use crate::symmetry::Symmetry;
@@ -233,7 +234,7 @@ impl PointUpdate<'_> {
         };
         work.def_grad = total;
         work.inverted = None;
-        let (true, Some(f_inv)) = (is_positive(det), f.try_inverse()) else {
+        let (true, Some(f_inv)) = (is_positive(det), mat3::inverse(&f)) else {
             work.inverted = Some(("point", det));
             return;
         };
@@ -290,7 +291,7 @@ impl PointUpdate<'_> {
             work.last = increments;
         }
         let sigma_total = *sigma - Mat3::identity() * q;
-        work.tensor = det * (volume * sigma_total - subcell_sum) * f_inv.transpose();
+        work.tensor = mat3::mul_transposed(&(det * (volume * sigma_total - subcell_sum)), &f_inv);
         if mean_row {
             // g_IJ = Σₖ (Vₖ / V) g^k_J: the point's tensor goes through its sub-cells'
             // stencils, and the gather skips its own row.
@@ -363,17 +364,17 @@ impl PointUpdate<'_> {
         let mut q = 0.0;
         let f_mid = f - 0.5 * dt * f_dot;
         let j_mid = f_mid.determinant();
-        let (true, Some(f_mid_inv)) = (is_positive(j_mid), f_mid.try_inverse()) else {
+        let (true, Some(f_mid_inv)) = (is_positive(j_mid), mat3::inverse(&f_mid)) else {
             work.inverted = Some(("mid-step", j_mid));
             return None;
         };
-        let l = f_dot * f_mid_inv;
+        let l = mat3::mul(&f_dot, &f_mid_inv);
         let d = 0.5 * (l + l.transpose());
         let w = 0.5 * (l - l.transpose());
         let rotation = material::hughes_winget(&w, dt);
         let history = &mut history[..material.variables().len()];
         let evaluated_at_subcells = at_subcells.is_some();
-        let l_end = f_dot * f_inv;
+        let l_end = mat3::mul(&f_dot, &f_inv);
         let d_end = 0.5 * (l_end + l_end.transpose());
         if let Some(cells) = at_subcells {
             let before = rotation * *sigma * rotation.transpose();
@@ -582,16 +583,16 @@ impl PointUpdate<'_> {
             }
             let (fk, fk_dot) = subcell_grads[slot];
             let det_k = fk.determinant();
-            let (true, Some(fk_inv)) = (is_positive(det_k), fk.try_inverse()) else {
+            let (true, Some(fk_inv)) = (is_positive(det_k), mat3::inverse(&fk)) else {
                 work.inverted = Some((sub_cell, det_k));
                 return None;
             };
             let tau = &mut subcell_stress[slot];
             if let Some(step) = step.filter(|s| !s.at_subcells) {
                 let dt = self.dt;
-                let lk = fk_dot * fk_inv;
+                let lk = mat3::mul(&fk_dot, &fk_inv);
                 let strain = (0.5 * (lk + lk.transpose()) - step.d_end) * dt;
-                let old = step.rotation * *tau * step.rotation.transpose();
+                let old = mat3::mul_transposed(&mat3::mul(&step.rotation, tau), &step.rotation);
                 *tau = old
                     + alpha * (2.0 * mu * strain + Mat3::identity() * (lambda * strain.trace()));
                 if let Some(cap) = step.cap {
@@ -616,7 +617,7 @@ impl PointUpdate<'_> {
                 }
                 *work_increment += vk * step.j_mid * 0.5 * (old + *tau).dot(&strain);
             }
-            subcell_tensor[slot] = (vk * det) * *tau * fk_inv.transpose();
+            subcell_tensor[slot] = mat3::mul_transposed(&((vk * det) * *tau), &fk_inv);
             subcell_sum += vk * *tau;
         }
         Some(subcell_sum)
