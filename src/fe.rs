@@ -28,13 +28,15 @@ pub fn shape_gradients(xi: [f64; 3]) -> [Vec3; 8] {
     })
 }
 
-/// The Jacobian J_ij = ∂X_i/∂ξ_j of the isoparametric map at ξ.
+/// The Jacobian J_ij = ∂X_i/∂ξ_j of the isoparametric map at ξ: Σ_a X_a ⊗ ∂N_a/∂ξ, over plain
+/// column arrays ([`crate::mat3::add_outers`]; the time step evaluates it at every element every
+/// step).
 pub fn jacobian(nodes: &[Vec3; 8], dn: &[Vec3; 8]) -> Mat3 {
-    let mut jac = Mat3::zeros();
+    let mut jac = [[[0.0; 3]; 3]];
     for (x, g) in nodes.iter().zip(dn) {
-        jac += x * g.transpose();
+        crate::mat3::add_outers(&mut jac, [x], g);
     }
-    jac
+    crate::mat3::columns(&jac[0])
 }
 
 /// Volume and gradient integrals of the eight octants of one element.

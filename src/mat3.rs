@@ -1,10 +1,11 @@
 //! 3 × 3 kernels for the step's hot loops, written out over plain column arrays.
 //!
 //! nalgebra's general products go through its `gemm`, which the compiler keeps out of line in
-//! the point update (about a tenth of an FE step's time went to that call). These are inlined
-//! and perform the same operations in the same order as nalgebra's (a product's column j is
-//! ((A₀ b₀ⱼ + A₁ b₁ⱼ) + A₂ b₂ⱼ) by columns Aᵢ of A; the inverse is nalgebra's cofactor formula
-//! divided entry by entry), so a result is the same to the bit as the expression it replaces.
+//! the point update (about a tenth of an FE step's time went to that call), and its sums of
+//! outer products build a matrix per term. These are inlined and perform the same operations
+//! in the same order as nalgebra's (a product's column j is ((A₀ b₀ⱼ + A₁ b₁ⱼ) + A₂ b₂ⱼ) by
+//! columns Aᵢ of A; the inverse is nalgebra's cofactor formula divided entry by entry), so a
+//! result is the same to the bit as the expression it replaces.
 
 use crate::{Mat3, Vec3};
 
@@ -34,6 +35,27 @@ pub fn add_mul_vector(f: &mut [f64; 3], a: &Mat3, g: &Vec3) {
     for r in 0..3 {
         f[r] += a[r] * g[0] + a[3 + r] * g[1] + a[6 + r] * g[2];
     }
+}
+
+/// The columns of each Aₙ += aₙ ⊗ g, with the products and sums in the order of nalgebra's
+/// `A += a * gᵀ`; [`columns`] makes the matrix of them. Several sums over the same weights g
+/// go in one loop: the gradients of positions and velocities over a stencil cost about a
+/// tenth less than in two.
+#[inline(always)]
+pub fn add_outers<const N: usize>(columns: &mut [[[f64; 3]; 3]; N], a: [&Vec3; N], g: &Vec3) {
+    for c in 0..3 {
+        for r in 0..3 {
+            for n in 0..N {
+                columns[n][c][r] += a[n][r] * g[c];
+            }
+        }
+    }
+}
+
+/// The matrix of columns accumulated by [`add_outers`].
+#[inline(always)]
+pub fn columns(columns: &[[f64; 3]; 3]) -> Mat3 {
+    Mat3::from_column_slice(columns.as_flattened())
 }
 
 /// A⁻¹, or none when det A = 0 (as `Matrix3::try_inverse`).
@@ -86,6 +108,12 @@ mod tests {
             let mut f = [1.5, -2.5, 0.125];
             add_mul_vector(&mut f, &a, &g);
             assert_eq!(Vec3::from(f), Vec3::new(1.5, -2.5, 0.125) + a * g);
+            let h = a.column(2).into_owned();
+            let mut sums = [[[0.0; 3]; 3]; 2];
+            add_outers(&mut sums, [&g, &h], &h);
+            add_outers(&mut sums, [&h, &g], &g);
+            assert_eq!(columns(&sums[0]), g * h.transpose() + h * g.transpose());
+            assert_eq!(columns(&sums[1]), h * h.transpose() + g * g.transpose());
         }
         assert_eq!(inverse(&Mat3::zeros()), None);
     }

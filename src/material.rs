@@ -377,6 +377,7 @@ pub(crate) fn decreasing_root(
 }
 
 /// Deviatoric part of a tensor.
+#[inline]
 pub fn deviator(a: &Mat3) -> Mat3 {
     a - Mat3::identity() * (a.trace() / 3.0)
 }

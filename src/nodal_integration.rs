@@ -484,26 +484,18 @@ impl Stencils {
 
     /// The gradients of two nodal fields at row r in one pass: (Σ a_J ⊗ g_rJ, Σ b_J ⊗ g_rJ).
     ///
-    /// Written over plain column arrays (nalgebra's matrices are column-major), with the
-    /// products and sums in the order of `ga += a_J gᵀ`, so the result is the same to the bit
-    /// at about a third of the instructions of the matrix expression.
+    /// Written over plain column arrays ([`crate::mat3::add_outers`]): the same to the bit as
+    /// `ga += a_J gᵀ`, at about two thirds of its instructions.
     #[inline]
     pub fn gradients(&self, row: usize, a: &[Vec3], b: &[Vec3]) -> (crate::Mat3, crate::Mat3) {
         let span = self.range(row);
-        let mut ga = [[0.0; 3]; 3];
-        let mut gb = [[0.0; 3]; 3];
+        let mut sums = [[[0.0; 3]; 3]; 2];
         for (&j, g) in self.nodes[span.clone()].iter().zip(&self.weights[span]) {
-            let (aj, bj) = (&a[j as usize], &b[j as usize]);
-            for c in 0..3 {
-                for r in 0..3 {
-                    ga[c][r] += aj[r] * g[c];
-                    gb[c][r] += bj[r] * g[c];
-                }
-            }
+            crate::mat3::add_outers(&mut sums, [&a[j as usize], &b[j as usize]], g);
         }
         (
-            crate::Mat3::from_column_slice(ga.as_flattened()),
-            crate::Mat3::from_column_slice(gb.as_flattened()),
+            crate::mat3::columns(&sums[0]),
+            crate::mat3::columns(&sums[1]),
         )
     }
 
