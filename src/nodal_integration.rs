@@ -485,7 +485,7 @@ impl Stencils {
     /// The gradients of two nodal fields at row r in one pass: (Σ a_J ⊗ g_rJ, Σ b_J ⊗ g_rJ).
     ///
     /// Written over plain column arrays ([`crate::mat3::add_outers`]): the same to the bit as
-    /// `ga += a_J gᵀ`, at about two thirds of its instructions.
+    /// `ga += a_J gᵀ`, at about four fifths of its instructions.
     #[inline]
     pub fn gradients(&self, row: usize, a: &[Vec3], b: &[Vec3]) -> (crate::Mat3, crate::Mat3) {
         let span = self.range(row);
