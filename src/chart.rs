@@ -80,13 +80,25 @@ pub fn draw(path: &Path, panels: &[Panel], width: u32, height: u32) -> Result<()
         file: path.display().to_string(),
         reason,
     };
-    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| error(e.to_string()))?;
-    let areas = root.split_evenly((1, panels.len().max(1)));
-    for (panel, area) in panels.iter().zip(areas.iter()) {
-        draw_panel(panel, area).map_err(error)?;
+    let mut pixels = vec![0u8; 3 * width as usize * height as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| error(e.to_string()))?;
+        let areas = root.split_evenly((1, panels.len().max(1)));
+        for (panel, area) in panels.iter().zip(areas.iter()) {
+            draw_panel(panel, area).map_err(error)?;
+        }
+        root.present().map_err(|e| error(e.to_string()))?;
     }
-    root.present().map_err(|e| error(e.to_string()))
+    image::save_buffer_with_format(
+        path,
+        &pixels,
+        width,
+        height,
+        image::ColorType::Rgb8,
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| error(e.to_string()))
 }
 
 fn draw_panel(

@@ -1,7 +1,7 @@
 //! Loads and kinematic conditions in a run: pressure on a face set, prescribed velocity with
 //! a load curve, fixed nodes, and the external work they do in the energy balance.
 
-mod common;
+use crate::common;
 
 use kcview::run::Outcome;
 use kcview::scenario;

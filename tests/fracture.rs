@@ -1,9 +1,7 @@
 //! Failure, broken links and fragments ([`kcview::fracture`]): a bar pulled apart at high
 //! rate, in FE and in coupled mode.
 
-mod common;
-
-use common::run_to_end;
+use crate::common::run_to_end;
 use kcview::run::Outcome;
 use kcview::scenario;
 use kcview::solver::{Model, State};

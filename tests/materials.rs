@@ -2,7 +2,7 @@
 //! models (`docs/method.md#bcj`, `docs/method.md#kcc`) on the paths a material is calibrated
 //! on, and both inside the solver.
 
-mod common;
+use crate::common;
 
 use kcview::material::{Bcj, Material};
 use kcview::material_point::{self, Case, Row};

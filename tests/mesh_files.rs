@@ -4,7 +4,7 @@
 //! built-in Taylor bar written as a deck from its own nodes, which runs bit for bit as the
 //! built-in one.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 
@@ -524,7 +524,7 @@ fn gmsh_tetrahedra_are_refused_and_bad_files_never_panic() {
 /// 10 elements across the radius and 100 along, 9,191 nodes), gives the Taylor bar within the
 /// published bands, 21.4 mm ± 2 % and 7.0 mm ± 5 % (measured: 21.620 mm and 6.814 mm, 11,786
 /// steps; the built-in rod gives 21.622 and 6.842 mm). About 3 minutes on 2 threads: run with
-/// `cargo test --release --test mesh_files gmsh_rod -- --ignored --nocapture`.
+/// `cargo test --release --test suite mesh_files::gmsh_rod -- --ignored --nocapture`.
 #[test]
 #[ignore = "3 minutes: the default-resolution Taylor bar on a Gmsh mesh"]
 fn gmsh_rod_gives_the_taylor_bar() {

@@ -4,9 +4,7 @@
 // Index loops over nodes and components read like the formulas they check.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use kcview::solver::Controls;
 use kcview::{Mat3, Vec3};
 

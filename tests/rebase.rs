@@ -7,9 +7,7 @@
 // Index loops over nodes and components read like the formulas they check.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use kcview::rebase::Integration;
 use kcview::solver::{compute_forces, Controls, Failure, Model, State};
 

@@ -1,7 +1,7 @@
 //! The recording: a short run is written to a `.rrd`, read back, and compared with the
 //! solver's own values.
 
-mod common;
+use crate::common;
 
 use kcview::frame;
 use kcview::record;

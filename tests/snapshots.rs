@@ -7,7 +7,7 @@
 //! Values are printed to 6 significant digits: enough to see a change in the method, not so
 //! many that a harmless change in round-off order shows.
 
-mod common;
+use crate::common;
 
 use std::fmt::Write;
 

@@ -4,7 +4,7 @@
 //! crushed octant resists (`rod-punch`); and on the penetration scenes (the concrete slab, the
 //! steel plate) fe without fracture crawls where coupled completes.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 
@@ -91,8 +91,11 @@ fn a_tangling_run_stops_with_a_diagnostic_and_a_readable_recording() {
     assert!(total.last().unwrap().0 <= back.frames.last().unwrap().step);
 }
 
-/// FE completes the crush: 40 µs, the rod shortened to about 29 % of its length.
+/// FE completes the crush: 40 µs, the rod shortened to about 29 % of its length. It takes
+/// about 2½ minutes on 2 cores by itself (406 s beside the other tests, the suite's longest
+/// run); run it with `cargo test --release --test suite stability::fe_completes -- --ignored`.
 #[test]
+#[ignore = "2½ minutes on 2 cores"]
 fn fe_completes_the_crush_at_600_m_s() {
     assert_completes("method=\"fe\"");
 }
@@ -100,7 +103,7 @@ fn fe_completes_the_crush_at_600_m_s() {
 /// The goal of the scene: the coupled run converts the distorted region (about 79 % of the
 /// points end as RK) and completes with an energy balance error below 3 %. It takes 116,000
 /// steps, about 7 minutes on 2 cores; run it with
-/// `cargo test --release --test stability -- --ignored`.
+/// `cargo test --release --test suite stability::coupled_converts -- --ignored`.
 #[test]
 #[ignore = "7 minutes on 2 cores"]
 fn coupled_converts_the_distorted_region_and_completes() {
@@ -212,7 +215,7 @@ fn the_slab_makes_fe_without_fracture_crawl_and_coupled_perforates_it() {
 /// velocity against the experiment is the slab study's (`kcview study slab`). Measured: fe
 /// without fracture perforates at 315 m/s in 35,980 steps, fe with erosion at 660 m/s in 610,
 /// coupled at 680 m/s in 560; about 35 minutes on 2 cores; run it with
-/// `cargo test --release --test stability -- --ignored`.
+/// `cargo test --release --test suite stability::the_full_slab -- --ignored`.
 #[test]
 #[ignore = "about 35 minutes on 2 cores"]
 fn the_full_slab_makes_fe_without_fracture_crawl_and_coupled_perforates_it() {
@@ -297,7 +300,7 @@ fn a_coarse_plate_makes_fe_without_fracture_crawl_and_coupled_pierces_it() {
 /// The plate at the scene's resolution (20 × 20 × 8 elements; measured: fe without fracture
 /// completes in 13,697 steps, its smallest step 0.013 of the first; coupled in 849 steps,
 /// 0.225). About 4 minutes on 2 cores; run it with
-/// `cargo test --release --test stability -- --ignored`.
+/// `cargo test --release --test suite stability::the_plate_makes -- --ignored`.
 #[test]
 #[ignore = "about 4 minutes on 2 cores"]
 fn the_plate_makes_fe_without_fracture_crawl_and_coupled_pierces_it() {
@@ -306,7 +309,7 @@ fn the_plate_makes_fe_without_fracture_crawl_and_coupled_pierces_it() {
 
 /// The plate refined (30 × 30 × 12 elements; measured: fe without fracture reaches the
 /// collapse limit at 36.1 µs). About 10 minutes on 2 cores; run it with
-/// `cargo test --release --test stability -- --ignored`.
+/// `cargo test --release --test suite stability::a_fine_plate -- --ignored`.
 #[test]
 #[ignore = "about 10 minutes on 2 cores"]
 fn a_fine_plate_makes_fe_without_fracture_crawl_and_coupled_pierces_it() {

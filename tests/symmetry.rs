@@ -2,11 +2,9 @@
 //! whole body's answer restricted to that part, to round-off, in fe, rk and coupled mode
 //! (`docs/method.md#symmetry`).
 
-mod common;
-
 use std::collections::HashMap;
 
-use common::run_to_end;
+use crate::common::run_to_end;
 use kcview::run::Outcome;
 use kcview::scenario::{self, Loaded};
 use kcview::solver::{Model, State};
@@ -51,14 +49,14 @@ fn shape(model: &Model, state: &State) -> [f64; 3] {
     [length, radius, rim]
 }
 
-/// The Taylor rod at 4 × 40 divisions to 80 µs in `method`, as the quarter model of the
+/// The Taylor rod at 3 × 30 divisions to 80 µs in `method`, as the quarter model of the
 /// built-in scenario (symmetry planes x = 0 and y = 0) and built whole on the same nodes (the
 /// whole cylinder's mesh is the quarter turned four times; no symmetry conditions).
 fn quarter_and_whole(method: &str) -> ((Model, State), (Model, State)) {
     let mut own = vec![
         format!("method=\"{method}\""),
-        "mesh.radial_divisions=4".to_string(),
-        "mesh.axial_divisions=40".to_string(),
+        "mesh.radial_divisions=3".to_string(),
+        "mesh.axial_divisions=30".to_string(),
         "trigger=[{variable=\"plastic_strain\", threshold=0.5}]".to_string(),
     ];
     if method != "coupled" {
@@ -77,29 +75,49 @@ fn quarter_and_whole(method: &str) -> ((Model, State), (Model, State)) {
 
 /// The quarter Taylor rod is the whole rod: final length, footprint radius and rim mean radius
 /// within 0.1 %, and every node of the quarter where the same node of the whole rod is to 1e-9 of the
-/// largest displacement (measured: fe 4.5e-15, rk 5.1e-14, coupled 3.2e-14; before the mirror images
+/// largest displacement (measured at 3 × 30: fe 2.7e-15, rk 1.2e-13, coupled 3.7e-14, and the
+/// coupled quarter converts; before the mirror images
 /// (`docs/decisions.md#symmetric-models`) the quarter's footprint at 6 × 60 was 6.231 mm in fe
 /// against the whole rod's 5.944 mm).
-#[test]
-fn quarter_taylor_bar_is_the_whole_rod() {
-    for method in ["fe", "rk", "coupled"] {
-        let ((qm, qs), (wm, ws)) = quarter_and_whole(method);
-        let (quarter, whole) = (shape(&qm, &qs), shape(&wm, &ws));
-        let nodes = part_against_whole((&qm, &qs), (&wm, &ws));
-        println!("{method}: quarter {quarter:?} whole {whole:?} m, nodes {nodes:.1e}");
-        for (k, what) in ["length", "radius", "rim mean radius"]
-            .into_iter()
-            .enumerate()
-        {
-            assert!(
-                (quarter[k] / whole[k] - 1.0).abs() < 1e-3,
-                "{method}: {what} {} against {}",
-                quarter[k],
-                whole[k]
-            );
-        }
-        assert!(nodes < 1e-9, "{method}: nodes {nodes:e}");
+fn assert_quarter_taylor_bar_is_the_whole_rod(method: &str) {
+    let ((qm, qs), (wm, ws)) = quarter_and_whole(method);
+    let (quarter, whole) = (shape(&qm, &qs), shape(&wm, &ws));
+    let nodes = part_against_whole((&qm, &qs), (&wm, &ws));
+    println!("{method}: quarter {quarter:?} whole {whole:?} m, nodes {nodes:.1e}");
+    for (k, what) in ["length", "radius", "rim mean radius"]
+        .into_iter()
+        .enumerate()
+    {
+        assert!(
+            (quarter[k] / whole[k] - 1.0).abs() < 1e-3,
+            "{method}: {what} {} against {}",
+            quarter[k],
+            whole[k]
+        );
     }
+    assert!(nodes < 1e-9, "{method}: nodes {nodes:e}");
+    if method == "coupled" {
+        let converted = qs.conversion.coupling.iter().filter(|&&r| r > 0.0).count();
+        assert!(converted > 0, "coupled: no point of the quarter converted");
+    }
+}
+
+/// [`assert_quarter_taylor_bar_is_the_whole_rod`] in fe.
+#[test]
+fn quarter_taylor_bar_is_the_whole_rod_in_fe() {
+    assert_quarter_taylor_bar_is_the_whole_rod("fe");
+}
+
+/// [`assert_quarter_taylor_bar_is_the_whole_rod`] in rk.
+#[test]
+fn quarter_taylor_bar_is_the_whole_rod_in_rk() {
+    assert_quarter_taylor_bar_is_the_whole_rod("rk");
+}
+
+/// [`assert_quarter_taylor_bar_is_the_whole_rod`] in coupled mode.
+#[test]
+fn quarter_taylor_bar_is_the_whole_rod_in_coupled() {
+    assert_quarter_taylor_bar_is_the_whole_rod("coupled");
 }
 
 /// A J2 steel block whose faces y = 0 and x = ±20 mm are held while it moves at 20 m/s along

@@ -4,9 +4,9 @@
 // Index loops over nodes and components read like the formulas they check.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 
-use common::run_to_end;
+use crate::common::run_to_end;
 use kcview::material::{Hardening, Material, Plastic};
 use kcview::run::Outcome;
 use kcview::scenario;
@@ -132,32 +132,59 @@ fn taylor_bar(overrides: &[&str]) -> (f64, f64, f64) {
     (length, radius, max_error)
 }
 
-/// FE Taylor bar: final length 21.4 mm ± 2 % and mushroom radius 7.0 mm ± 5 % at the
-/// default resolution (published 21.26–21.66 mm, 6.9–7.2 mm); energy balance error below 1 %
-/// (measured: 21.622 mm, 6.842 mm, on the quarter model that equals the whole rod).
+/// FE Taylor bar: final length 21.4 mm ± 2 % and mushroom radius 7.0 mm ± 5 % (published
+/// 21.26–21.66 mm, 6.9–7.2 mm), energy balance error below 1 %, on 6 × 60 divisions, the
+/// suite's version (measured: 21.767 mm, 6.698 mm; the radius converges from below).
 #[test]
 fn taylor_bar_final_shape() {
+    let (length, radius, error) =
+        taylor_bar(&["mesh.radial_divisions=6", "mesh.axial_divisions=60"]);
+    common::assert_taylor_bar_bands(length, radius, error, (0.02, 0.05));
+}
+
+/// The bands of [`taylor_bar_final_shape`] at the default resolution, 10 × 100 (measured:
+/// 21.622 mm, 6.842 mm, on the quarter model that equals the whole rod). About 1 minute on 2
+/// cores by itself (227 s beside the other tests, the suite's longest run before it was
+/// ignored); run it with `cargo test --release --test suite verification::taylor_bar_final
+/// -- --ignored`.
+#[test]
+#[ignore = "1 minute on 2 cores"]
+fn taylor_bar_final_shape_at_10_by_100() {
     let (length, radius, error) = taylor_bar(&[]);
     common::assert_taylor_bar_bands(length, radius, error, (0.02, 0.05));
 }
 
-/// RK Taylor bar: final length 21.4 mm ± 3 % and mushroom radius 7.0 mm ± 6 %, energy
-/// balance error below 1 %, on 6 × 60 divisions (a twentieth of the default's cost; the
-/// radius grows with resolution, 6.725 mm here, 6.815 mm at 8 × 80 and 6.884 mm at the
-/// default 10 × 100, so the coarser mesh is the harder check; `kcview study accuracy` runs them
-/// all).
-#[test]
-fn rk_taylor_bar_final_shape() {
+/// The RK Taylor bar on `radial` × `axial` divisions: final length 21.4 mm ± 3 % and
+/// mushroom radius 7.0 mm ± 6 %, energy balance error below 1 %.
+fn assert_rk_taylor_bar(radial: usize, axial: usize) {
     let (length, radius, error) = taylor_bar(&[
         "method=\"rk\"",
-        "mesh.radial_divisions=6",
-        "mesh.axial_divisions=60",
+        &format!("mesh.radial_divisions={radial}"),
+        &format!("mesh.axial_divisions={axial}"),
     ]);
     common::assert_rk_taylor_bar_bands(length, radius, error);
 }
 
+/// RK Taylor bar: the bands of [`assert_rk_taylor_bar`] on 4 × 40 divisions, the suite's
+/// version (measured 21.837 mm, 6.676 mm).
+#[test]
+fn rk_taylor_bar_final_shape() {
+    assert_rk_taylor_bar(4, 40);
+}
+
+/// RK Taylor bar: the bands of [`assert_rk_taylor_bar`] on 6 × 60 divisions (a twentieth of
+/// the default's cost; the radius grows with resolution, 6.725 mm here, 6.815 mm at 8 × 80
+/// and 6.884 mm at the default 10 × 100; `kcview study accuracy` runs them all). It took 301 s
+/// beside the other tests; run it with
+/// `cargo test --release --test suite verification::rk_taylor -- --ignored`.
+#[test]
+#[ignore = "5 minutes beside other tests"]
+fn rk_taylor_bar_final_shape_at_6_by_60() {
+    assert_rk_taylor_bar(6, 60);
+}
+
 /// Re-based RK Taylor bar (`solver.rebase = true`, the default tolerance): the bands of
-/// [`rk_taylor_bar_final_shape`] on the same 6 × 60 mesh, 21.4 mm ± 3 % and 7.0 mm ± 6 %,
+/// [`rk_taylor_bar_final_shape_at_6_by_60`] on the same mesh, 21.4 mm ± 3 % and 7.0 mm ± 6 %,
 /// energy balance error below 1 % (the suite checks the same bands at 4 × 40 in
 /// tests/rebase.rs).
 #[test]
@@ -462,18 +489,16 @@ fn coupled_one_and_two_threads_are_bit_identical() {
 /// The trigger of the coupled Taylor-bar tests: effective plastic strain 0.5.
 const TRIGGER: &str = "trigger=[{variable=\"plastic_strain\", threshold=0.5}]";
 
-/// Coupled Taylor bar (trigger on ε̄ᵖ ≥ 0.5), 6 × 60 divisions (the default 10 × 100 and
-/// 8 × 80 are in `kcview study accuracy`): final length 21.4 mm ± 3 %, energy balance error
-/// below 1 %, and the trigger converts part, not all, of the bar.
-#[test]
-fn coupled_taylor_bar_final_length() {
+/// The coupled Taylor bar (trigger on ε̄ᵖ ≥ 0.5) on `radial` × `axial` divisions: final
+/// length 21.4 mm ± 3 %, energy balance error below 1 %, and the trigger converts part, not
+/// all, of the bar.
+fn assert_coupled_taylor_bar(radial: usize, axial: usize) {
     let overrides = [
-        "method=\"coupled\"",
-        TRIGGER,
-        "mesh.radial_divisions=6",
-        "mesh.axial_divisions=60",
-    ]
-    .map(String::from);
+        "method=\"coupled\"".to_string(),
+        TRIGGER.to_string(),
+        format!("mesh.radial_divisions={radial}"),
+        format!("mesh.axial_divisions={axial}"),
+    ];
     let loaded = scenario::load("taylor-bar", &overrides).unwrap();
     let (model, mut state) = loaded.build().unwrap();
     let (outcome, error) = run_to_end(&loaded, &model, &mut state, |_| {});
@@ -499,6 +524,23 @@ fn coupled_taylor_bar_final_length() {
     );
     assert!(error < 0.01, "energy balance error {error:e}");
     assert!(converted > 0.0 && converted < 1.0, "converted {converted}");
+}
+
+/// The coupled Taylor bar of [`assert_coupled_taylor_bar`] on 4 × 40 divisions, the suite's
+/// version (measured 21.931 mm, 47.6 % of the points RK).
+#[test]
+fn coupled_taylor_bar_final_length() {
+    assert_coupled_taylor_bar(4, 40);
+}
+
+/// The coupled Taylor bar of [`assert_coupled_taylor_bar`] on 6 × 60 divisions (the default
+/// 10 × 100 and 8 × 80 are in `kcview study accuracy`). It took 114 s beside the other
+/// tests; run it with `cargo test --release --test suite verification::coupled_taylor --
+/// --ignored`.
+#[test]
+#[ignore = "2 minutes beside other tests"]
+fn coupled_taylor_bar_final_length_at_6_by_60() {
+    assert_coupled_taylor_bar(6, 60);
 }
 
 /// A coupled run whose trigger never fires is the FE run, bit for bit: one code path.
