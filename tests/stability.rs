@@ -1,6 +1,7 @@
 //! Stability where methods fail. A run that tangles stops and says where, when and why, with
 //! the recording up to that point intact; and the `taylor-bar-600` crush (the copper rod at
-//! 600 m/s) completes in fe and in coupled mode with an energy balance error below 3 %; a
+//! 600 m/s) completes in fe and in coupled mode with an energy balance error below 3 % (both
+//! ignored: minutes each); a
 //! crushed octant resists (`rod-punch`); and on the penetration scenes (the concrete slab, the
 //! steel plate) fe without fracture crawls where coupled completes.
 
