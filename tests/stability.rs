@@ -1,9 +1,9 @@
 //! Stability where methods fail. A run that tangles stops and says where, when and why, with
-//! the recording up to that point intact; and the `taylor-bar-600` crush (the copper rod at
+//! the recording up to that point intact; the `taylor-bar-600` crush (the copper rod at
 //! 600 m/s) completes in fe and in coupled mode with an energy balance error below 3 % (both
-//! ignored: minutes each); a
-//! crushed octant resists (`rod-punch`); and on the penetration scenes (the concrete slab, the
-//! steel plate) fe without fracture crawls where coupled completes.
+//! ignored, minutes each); a crushed octant resists (`rod-punch`); and on the penetration
+//! scenes (the concrete slab, the steel plate) fe without fracture crawls where coupled
+//! completes.
 
 use crate::common;
 
@@ -93,10 +93,11 @@ fn a_tangling_run_stops_with_a_diagnostic_and_a_readable_recording() {
 }
 
 /// FE completes the crush: 40 µs, the rod shortened to about 29 % of its length. It takes
-/// about 2½ minutes on 2 cores by itself (406 s beside the other tests, the suite's longest
-/// run); run it with `cargo test --release --test suite stability::fe_completes -- --ignored`.
+/// about 2¼ minutes on 2 cores by itself (406 s beside the other tests, the suite's longest
+/// run before it was ignored); run it with
+/// `cargo test --release --test suite stability::fe_completes -- --ignored`.
 #[test]
-#[ignore = "2½ minutes on 2 cores"]
+#[ignore = "2¼ minutes on 2 cores"]
 fn fe_completes_the_crush_at_600_m_s() {
     assert_completes("method=\"fe\"");
 }
