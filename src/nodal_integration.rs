@@ -86,8 +86,8 @@ pub struct Stencils {
     spans: Vec<[u32; 2]>,
     /// The node J of each entry.
     pub nodes: Vec<u32>,
-    /// The reference-gradient weight g_rJ of each entry.
-    pub weights: Vec<Vec3>,
+    /// The reference-gradient weights g_rJ of the entries.
+    weights: Weights,
     /// The transposed index over every row, or none where no force is gathered through all
     /// of them: the point rows, whose forces go through their octants or through
     /// [`NodalIntegration::point_gather`], and whose users scan them
@@ -95,6 +95,23 @@ pub struct Stencils {
     pub by_node: Option<Transposed>,
     /// Entries in no row's span, left by replaced rows.
     holes: usize,
+}
+
+/// Where the weights of a [`Stencils`]' entries are.
+#[derive(Clone, Debug)]
+enum Weights {
+    /// One weight per entry, at the entry's position.
+    Entries(Vec<Vec3>),
+    /// Blocks that rows share: row r's weights are `pool[start[r]..]`, one per entry of its
+    /// span. The FE octants of elements congruent by translation have the same weights
+    /// ([`NodalIntegration::fe`]), so a structured mesh keeps one block per octant shape.
+    Shared { pool: Vec<Vec3>, start: Vec<u32> },
+}
+
+impl Default for Weights {
+    fn default() -> Weights {
+        Weights::Entries(Vec::new())
+    }
 }
 
 /// A transposed index over some rows of a [`Stencils`]: node J's entries are
@@ -280,10 +297,42 @@ impl Stencils {
             }
             spans.push([start, position(nodes.len())]);
         }
-        Stencils::indexed(spans, nodes, weights, node_count)
+        Stencils::indexed(spans, nodes, Weights::Entries(weights), node_count)
     }
 
-    /// Row r's positions in `nodes` / `weights`.
+    /// Builds the arrays from rows of `(node, weight)` pairs as [`Self::from_rows`] does, the
+    /// rows with the same `blocks` value sharing one copy of their weights (which must be the
+    /// same, entry for entry).
+    pub fn from_rows_sharing(
+        rows: &[Vec<(usize, Vec3)>],
+        blocks: &[usize],
+        node_count: usize,
+    ) -> Stencils {
+        assert_eq!(rows.len(), blocks.len(), "a block for every row");
+        let mut spans = Vec::with_capacity(rows.len());
+        let mut nodes = Vec::new();
+        let mut pool = Vec::new();
+        let mut start = Vec::with_capacity(rows.len());
+        let mut first: std::collections::HashMap<usize, u32> = std::collections::HashMap::new();
+        for (row, &block) in rows.iter().zip(blocks) {
+            let begin = position(nodes.len());
+            nodes.extend(row.iter().map(|&(j, _)| j as u32));
+            spans.push([begin, position(nodes.len())]);
+            let at = *first.entry(block).or_insert_with(|| {
+                let at = position(pool.len());
+                pool.extend(row.iter().map(|&(_, g)| g));
+                at
+            });
+            debug_assert!(row
+                .iter()
+                .zip(&pool[at as usize..])
+                .all(|(&(_, g), &shared)| g == shared));
+            start.push(at);
+        }
+        Stencils::indexed(spans, nodes, Weights::Shared { pool, start }, node_count)
+    }
+
+    /// Row r's positions in `nodes`.
     #[inline]
     pub fn range(&self, r: usize) -> std::ops::Range<usize> {
         range(self.spans[r])
@@ -294,10 +343,35 @@ impl Stencils {
         &self.nodes[self.range(r)]
     }
 
+    /// Row r's weights, one per entry of its span.
+    #[inline]
+    pub fn row_weights(&self, r: usize) -> &[Vec3] {
+        match &self.weights {
+            Weights::Entries(weights) => &weights[self.range(r)],
+            Weights::Shared { pool, start } => {
+                let at = start[r] as usize;
+                &pool[at..at + self.range(r).len()]
+            }
+        }
+    }
+
     /// Row r's entries.
     pub fn row(&self, r: usize) -> impl Iterator<Item = (usize, Vec3)> + '_ {
-        self.range(r)
-            .map(|e| (self.nodes[e] as usize, self.weights[e]))
+        self.row_nodes(r)
+            .iter()
+            .zip(self.row_weights(r))
+            .map(|(&j, &g)| (j as usize, g))
+    }
+
+    /// The weight of entry e, in row r.
+    #[inline]
+    fn weight(&self, r: usize, e: usize) -> &Vec3 {
+        match &self.weights {
+            Weights::Entries(weights) => &weights[e],
+            Weights::Shared { pool, start } => {
+                &pool[start[r] as usize + e - self.spans[r][0] as usize]
+            }
+        }
     }
 
     /// Swaps in the rows `replaced` (`(row, entries)`, in increasing row order): each is
@@ -334,9 +408,14 @@ impl Stencils {
                 touched.extend_from_slice(&self.nodes[old]);
             }
             let start = position(self.nodes.len());
-            for &(j, g) in row {
-                self.nodes.push(j as u32);
-                self.weights.push(g);
+            self.nodes.extend(row.iter().map(|&(j, _)| j as u32));
+            let weights = row.iter().map(|&(_, g)| g);
+            match &mut self.weights {
+                Weights::Entries(w) => w.extend(weights),
+                Weights::Shared { pool, start: at } => {
+                    at[r] = position(pool.len());
+                    pool.extend(weights);
+                }
             }
             self.spans[r] = [start, position(self.nodes.len())];
             if indexed {
@@ -366,7 +445,33 @@ impl Stencils {
             .flat_map(|r| self.range(r).map(position))
             .collect();
         self.nodes = order.iter().map(|&e| self.nodes[e as usize]).collect();
-        self.weights = order.iter().map(|&e| self.weights[e as usize]).collect();
+        match &mut self.weights {
+            Weights::Entries(w) => *w = order.iter().map(|&e| w[e as usize]).collect(),
+            Weights::Shared {
+                pool,
+                start: blocks,
+            } => {
+                // Keep the blocks some row still reads, each once, shared as before (a
+                // block is its start and length: an empty row's start can be a later row's).
+                let mut kept = Vec::new();
+                let mut moved: std::collections::HashMap<(u32, usize), u32> =
+                    std::collections::HashMap::new();
+                for (r, at) in blocks.iter_mut().enumerate() {
+                    let len = range(self.spans[r]).len();
+                    *at = *moved.entry((*at, len)).or_insert_with(|| {
+                        let new = position(kept.len());
+                        kept.extend_from_slice(&pool[*at as usize..*at as usize + len]);
+                        new
+                    });
+                }
+                if kept.len() == order.len() {
+                    // No block is shared any more: the pool is the entries in row order.
+                    self.weights = Weights::Entries(kept);
+                } else {
+                    *pool = kept;
+                }
+            }
+        }
         let mut start = 0;
         for span in &mut self.spans {
             let end = start + span[1] - span[0];
@@ -389,7 +494,7 @@ impl Stencils {
     fn indexed(
         spans: Vec<[u32; 2]>,
         nodes: Vec<u32>,
-        weights: Vec<Vec3>,
+        weights: Weights,
         node_count: usize,
     ) -> Stencils {
         let index = Transposed::of_rows(&spans, &nodes, node_count, |_| true);
@@ -424,20 +529,29 @@ impl Stencils {
         t: impl Fn(usize) -> crate::Mat3,
     ) -> Vec3 {
         let mut f = [0.0; 3];
-        match index.shift {
-            Some(shift) => {
+        match (index.shift, &self.weights) {
+            (Some(shift), Weights::Entries(weights)) => {
                 for &e in &index.entries[index.range(node)] {
                     crate::mat3::add_mul_vector(
                         &mut f,
                         &t((e >> shift) as usize),
-                        &self.weights[e as usize],
+                        &weights[e as usize],
                     );
                 }
             }
-            None => {
+            (Some(shift), Weights::Shared { pool, start }) => {
+                let within = (1 << shift) - 1;
+                for &e in &index.entries[index.range(node)] {
+                    let r = (e >> shift) as usize;
+                    let g = &pool[(start[r] + (e & within)) as usize];
+                    crate::mat3::add_mul_vector(&mut f, &t(r), g);
+                }
+            }
+            (None, _) => {
                 let span = index.range(node);
                 for (&r, &e) in index.rows[span.clone()].iter().zip(&index.entries[span]) {
-                    crate::mat3::add_mul_vector(&mut f, &t(r as usize), &self.weights[e as usize]);
+                    let (r, e) = (r as usize, e as usize);
+                    crate::mat3::add_mul_vector(&mut f, &t(r), self.weight(r, e));
                 }
             }
         }
@@ -447,9 +561,13 @@ impl Stencils {
     /// Memory held by the arrays (bytes).
     pub fn bytes(&self) -> usize {
         use std::mem::size_of_val;
+        let weights = match &self.weights {
+            Weights::Entries(w) => size_of_val(&w[..]),
+            Weights::Shared { pool, start } => size_of_val(&pool[..]) + size_of_val(&start[..]),
+        };
         size_of_val(&self.spans[..])
             + size_of_val(&self.nodes[..])
-            + size_of_val(&self.weights[..])
+            + weights
             + self.by_node.as_ref().map_or(0, Transposed::bytes)
     }
 
@@ -476,8 +594,8 @@ impl Stencils {
     #[inline]
     pub fn gradient(&self, row: usize, a: &[Vec3]) -> crate::Mat3 {
         let mut m = crate::Mat3::zeros();
-        for e in self.range(row) {
-            m += a[self.nodes[e] as usize] * self.weights[e].transpose();
+        for (&j, g) in self.row_nodes(row).iter().zip(self.row_weights(row)) {
+            m += a[j as usize] * g.transpose();
         }
         m
     }
@@ -488,9 +606,8 @@ impl Stencils {
     /// `ga += a_J gᵀ`, at about four fifths of its instructions.
     #[inline]
     pub fn gradients(&self, row: usize, a: &[Vec3], b: &[Vec3]) -> (crate::Mat3, crate::Mat3) {
-        let span = self.range(row);
         let mut sums = [[[0.0; 3]; 3]; 2];
-        for (&j, g) in self.nodes[span.clone()].iter().zip(&self.weights[span]) {
+        for (&j, g) in self.row_nodes(row).iter().zip(self.row_weights(row)) {
             crate::mat3::add_outers(&mut sums, [&a[j as usize], &b[j as usize]], g);
         }
         (
@@ -535,7 +652,7 @@ impl ImageStencils {
     pub fn row(&self, r: usize) -> Vec<(usize, u8, Vec3)> {
         let s = &self.stencils;
         s.range(r)
-            .map(|e| (s.nodes[e] as usize, self.images[e], s.weights[e]))
+            .map(|e| (s.nodes[e] as usize, self.images[e], *s.weight(r, e)))
             .collect()
     }
 
@@ -573,7 +690,7 @@ impl ImageStencils {
         let s = &self.stencils;
         for e in s.range(row) {
             let (j, image) = (s.nodes[e] as usize, self.images[e]);
-            let g = s.weights[e].transpose();
+            let g = s.weight(row, e).transpose();
             *gx += symmetry.point(image, x[j]) * g;
             *gv += Symmetry::vector(image, v[j]) * g;
         }
@@ -589,7 +706,7 @@ impl ImageStencils {
         for k in index.range(node) {
             let row = index.row(k);
             let e = index.entries[k] as usize;
-            f += Symmetry::vector(self.images[e], t(row) * s.weights[e]);
+            f += Symmetry::vector(self.images[e], t(row) * s.weight(row, e));
         }
         f
     }
@@ -633,6 +750,66 @@ pub struct NodalIntegration {
     pub point_gather: Transposed,
 }
 
+/// Two elements are congruent by translation when every node's offset from the element's
+/// first node agrees to this fraction of the element's size: far above the round-off of
+/// coordinates that a mesh generator places on a uniform grid, far below any difference of
+/// shape that matters to the discretization.
+const CONGRUENCE_TOLERANCE: f64 = 1e-12;
+
+/// The octants of every distinct element shape of `mesh` and the shape of each element:
+/// elements congruent by translation ([`CONGRUENCE_TOLERANCE`]; the nodes in the same order)
+/// take the octants of the first of them, so a structured mesh evaluates one element per
+/// shape. The first element of a shape is the one with the lowest index, so the result does
+/// not depend on the thread count.
+fn congruent_octants(mesh: &Mesh) -> Result<(Vec<fe::Octants>, Vec<usize>), DegenerateElement> {
+    use std::collections::HashMap;
+    let offsets = |hex: &[usize; 8]| -> ([Vec3; 7], f64) {
+        let origin = mesh.nodes[hex[0]];
+        let d: [Vec3; 7] = std::array::from_fn(|b| mesh.nodes[hex[b + 1]] - origin);
+        let size = d.iter().map(|v| v.amax()).fold(0.0, f64::max);
+        (d, size)
+    };
+    // A coarse key (the offsets to a millionth of the size) finds the candidates; the
+    // tolerance decides.
+    let key = |(d, size): &([Vec3; 7], f64)| -> Vec<i64> {
+        d.iter()
+            .flat_map(|v| {
+                v.iter()
+                    .map(|&c| (c / size * 1e6).round() as i64)
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    let mut candidates: HashMap<Vec<i64>, Vec<usize>> = HashMap::new();
+    let mut first_of_shape: Vec<usize> = Vec::new();
+    let mut shape_of = Vec::with_capacity(mesh.hexes.len());
+    for hex in &mesh.hexes {
+        let own = offsets(hex);
+        let bucket = candidates.entry(key(&own)).or_default();
+        let same = bucket.iter().copied().find(|&s| {
+            let (d, _) = offsets(&mesh.hexes[first_of_shape[s]]);
+            d.iter()
+                .zip(&own.0)
+                .all(|(a, b)| (a - b).amax() <= CONGRUENCE_TOLERANCE * own.1)
+        });
+        shape_of.push(same.unwrap_or_else(|| {
+            first_of_shape.push(shape_of.len());
+            bucket.push(first_of_shape.len() - 1);
+            first_of_shape.len() - 1
+        }));
+    }
+    let shapes = first_of_shape
+        .iter()
+        .map(|&e| {
+            fe::octants(&mesh.hexes[e].map(|i| mesh.nodes[i])).map_err(|bad| DegenerateElement {
+                element: e,
+                min_det: bad.min_det,
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((shapes, shape_of))
+}
+
 /// An element whose reference Jacobian is not positive everywhere.
 #[derive(Clone, Copy, Debug, thiserror::Error)]
 #[error("element {element} is inverted or degenerate in the reference mesh (smallest det J = {min_det:.3e})")]
@@ -645,30 +822,26 @@ pub struct DegenerateElement {
 
 impl NodalIntegration {
     /// Builds FE nodal stencils and octant sub-cells for `mesh` (reference configuration).
+    ///
+    /// Elements congruent by translation share one evaluation of their octants
+    /// ([`congruent_octants`]), and when at most half of the elements have a shape of their
+    /// own, their sub-cell rows share its weights ([`Stencils::from_rows_sharing`]).
     pub fn fe(mesh: &Mesh) -> Result<NodalIntegration, DegenerateElement> {
-        let octants: Vec<fe::Octants> = mesh
-            .hexes
-            .iter()
-            .enumerate()
-            .map(|(e, hex)| {
-                fe::octants(&hex.map(|i| mesh.nodes[i])).map_err(|bad| DegenerateElement {
-                    element: e,
-                    min_det: bad.min_det,
-                })
-            })
-            .collect::<Result<_, _>>()?;
+        let (shapes, shape_of) = congruent_octants(mesh)?;
+        let octants: Vec<&fe::Octants> = shape_of.iter().map(|&s| &shapes[s]).collect();
         let n = mesh.nodes.len();
         let adjacent = mesh.node_elements();
         let mut volume = vec![0.0; n];
         let mut point_rows = Vec::with_capacity(n);
         let mut subcell_rows = Vec::with_capacity(8 * mesh.hexes.len());
+        let mut subcell_blocks = Vec::with_capacity(8 * mesh.hexes.len());
         let mut subcell_volume = Vec::with_capacity(8 * mesh.hexes.len());
         let mut subcell_offsets = Vec::with_capacity(n + 1);
         subcell_offsets.push(0);
         for (i, adj) in adjacent.iter().enumerate() {
             let mut row: Vec<(usize, Vec3)> = Vec::with_capacity(27);
             for &(e, a) in adj {
-                let oct = &octants[e];
+                let oct = octants[e];
                 let vk = oct.volume[a];
                 volume[i] += vk;
                 let hex = &mesh.hexes[e];
@@ -682,6 +855,7 @@ impl NodalIntegration {
                     }
                 }
                 subcell_rows.push(sub);
+                subcell_blocks.push(8 * shape_of[e] + a);
                 subcell_volume.push(vk);
             }
             row.sort_by_key(|(j, _)| *j);
@@ -694,7 +868,11 @@ impl NodalIntegration {
         let mut ni = NodalIntegration {
             volume,
             points: Stencils::from_rows(&vec![Vec::new(); n], n).without_index(),
-            subcells: Stencils::from_rows(&subcell_rows, n),
+            subcells: if 2 * shapes.len() <= mesh.hexes.len() {
+                Stencils::from_rows_sharing(&subcell_rows, &subcell_blocks, n)
+            } else {
+                Stencils::from_rows(&subcell_rows, n)
+            },
             subcell_volume,
             subcell_offsets,
             point_images: None,
@@ -1063,5 +1241,82 @@ mod tests {
         }
         current[5].pop();
         assert_eq!(Stencils::from_rows(&current, nodes).index().shift, None);
+    }
+
+    /// Rows that share their weights read, gradient and gather what the same rows with a
+    /// weight per entry do, to the bit, in the uniform layout and after rows of other lengths
+    /// have replaced some of them, through compactions; sharing a few blocks takes less memory.
+    #[test]
+    fn shared_weights_act_as_weights_per_entry() {
+        let (rows, nodes) = (240, 50);
+        let mut next = stream(23);
+        let patterns: Vec<Vec<Vec3>> = (0..5)
+            .map(|_| {
+                (0..8)
+                    .map(|_| Vec3::new(next() - 0.5, next(), -next()))
+                    .collect()
+            })
+            .collect();
+        let distinct_nodes = |next: &mut dyn FnMut() -> f64, count: usize| -> Vec<usize> {
+            let mut picked = Vec::new();
+            while picked.len() < count {
+                let j = (next() * nodes as f64) as usize;
+                if !picked.contains(&j) {
+                    picked.push(j);
+                }
+            }
+            picked
+        };
+        let blocks: Vec<usize> = (0..rows).map(|r| (r * 7) % patterns.len()).collect();
+        let mut current: Vec<Vec<(usize, Vec3)>> = blocks
+            .iter()
+            .map(|&b| {
+                distinct_nodes(&mut next, 8)
+                    .into_iter()
+                    .zip(patterns[b].clone())
+                    .collect()
+            })
+            .collect();
+        let mut shared = Stencils::from_rows_sharing(&current, &blocks, nodes);
+        let entries = Stencils::from_rows(&current, nodes);
+        assert!(2 * shared.bytes() < entries.bytes());
+        assert_eq!(shared.index().shift, Some(3));
+        let tensor = |r: usize| crate::Mat3::from_fn(|a, b| 1.0 / (1.0 + (r + 3 * a + b) as f64));
+        let a: Vec<Vec3> = (0..nodes)
+            .map(|j| Vec3::new(j as f64, 1.0, -0.5 * j as f64))
+            .collect();
+        let b: Vec<Vec3> = (0..nodes).map(|j| Vec3::new(0.1, j as f64, 2.0)).collect();
+        let agree = |shared: &Stencils, rows: &[Vec<(usize, Vec3)>]| {
+            let fresh = Stencils::from_rows(rows, nodes);
+            for r in 0..rows.len() {
+                assert!(shared.row(r).eq(fresh.row(r)));
+                assert_eq!(shared.gradient(r, &a), fresh.gradient(r, &a));
+                assert_eq!(shared.gradients(r, &a, &b), fresh.gradients(r, &a, &b));
+            }
+            for j in 0..nodes {
+                assert!(shared.rows_using(j).eq(fresh.rows_using(j)));
+                assert_eq!(shared.gather(j, tensor), fresh.gather(j, tensor));
+            }
+        };
+        agree(&shared, &current);
+        let mut compactions = 0;
+        for _ in 0..30 {
+            let chosen: Vec<usize> = (0..rows).filter(|_| next() < 0.1).collect();
+            for &r in &chosen {
+                // Empty rows too, as a dead element's octants leave.
+                let length = (next() * 24.0) as usize;
+                current[r] = distinct_nodes(&mut next, length)
+                    .into_iter()
+                    .map(|j| (j, Vec3::new(next(), -next(), next() - 0.5)))
+                    .collect();
+            }
+            let holes = shared.holes;
+            shared.replace_rows(chosen.iter().map(|&r| (r, &current[r][..])), nodes);
+            if shared.holes < holes {
+                compactions += 1;
+            }
+            agree(&shared, &current);
+        }
+        assert!(compactions > 0, "the test should reach a compaction");
     }
 }

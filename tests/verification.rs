@@ -402,7 +402,7 @@ fn an_rk_model_runs_the_same_without_its_fe_stencils() {
     let loaded = scenario::load("bar-pull-apart", &["method=\"rk\"".to_string()]).unwrap();
     let (model, mut built) = loaded.build().unwrap();
     assert!(model.all_rk());
-    assert!(model.integration.subcells.weights.is_empty());
+    assert!(model.integration.subcells.nodes.is_empty());
     let fe = scenario::load("bar-pull-apart", &["method=\"fe\"".to_string()]).unwrap();
     let kept = (fe.build().unwrap().0)
         .into_rk(loaded.scenario.solver.rk_support)
