@@ -332,6 +332,46 @@ impl Stencils {
         Stencils::indexed(spans, nodes, Weights::Shared { pool, start }, node_count)
     }
 
+    /// Lets rows whose weights agree, entry for entry, within `tolerance` of the row's largest
+    /// weight component share one copy of them (the first such row's), when that at least
+    /// halves the weights held; otherwise leaves them as they are. The rows, their nodes and
+    /// the transposed index do not change.
+    pub fn share_equal_weights(&mut self, tolerance: f64) {
+        use std::collections::HashMap;
+        let entries: usize = (0..self.rows()).map(|r| self.range(r).len()).sum();
+        let mut pool: Vec<Vec3> = Vec::new();
+        let mut start = Vec::with_capacity(self.rows());
+        // A coarse key (the weights to a millionth of the row's largest) finds the candidates;
+        // the tolerance decides.
+        let mut candidates: HashMap<Vec<i64>, Vec<u32>> = HashMap::new();
+        for r in 0..self.rows() {
+            let weights = self.row_weights(r);
+            let scale = weights.iter().map(|g| g.amax()).fold(0.0, f64::max);
+            let key: Vec<i64> = weights
+                .iter()
+                .flat_map(|g| g.iter().map(|&c| (c / scale * 1e6).round() as i64))
+                .chain([weights.len() as i64])
+                .collect();
+            let bucket = candidates.entry(key).or_default();
+            let same = bucket.iter().copied().find(|&at| {
+                let shared = &pool[at as usize..at as usize + weights.len()];
+                shared
+                    .iter()
+                    .zip(weights)
+                    .all(|(a, b)| (a - b).amax() <= tolerance * scale)
+            });
+            start.push(same.unwrap_or_else(|| {
+                let at = position(pool.len());
+                pool.extend_from_slice(weights);
+                bucket.push(at);
+                at
+            }));
+        }
+        if 2 * pool.len() <= entries {
+            self.weights = Weights::Shared { pool, start };
+        }
+    }
+
     /// Row r's positions in `nodes`.
     #[inline]
     pub fn range(&self, r: usize) -> std::ops::Range<usize> {
@@ -755,6 +795,14 @@ pub struct NodalIntegration {
 /// coordinates that a mesh generator places on a uniform grid, far below any difference of
 /// shape that matters to the discretization.
 const CONGRUENCE_TOLERANCE: f64 = 1e-12;
+
+/// Rows whose weights agree to this fraction of their largest share them
+/// ([`Stencils::share_equal_weights`]; the RK octant rows of a state built with R > 0). On the
+/// rk Taylor bar the rows are 1,040 distinct weight patterns at 10⁻¹³, 10⁻¹² and 10⁻¹⁰ alike,
+/// and 16,954 at 10⁻¹⁴, where the round-off of the kernels' moment solves already parts rows
+/// of congruent neighbourhoods: the tolerance sits at the round-off of the weights, and a row
+/// takes weights that differ from its own by no more than that.
+pub const SHARED_WEIGHT_TOLERANCE: f64 = 1e-13;
 
 /// The octants of every distinct element shape of `mesh` and the shape of each element:
 /// elements congruent by translation ([`CONGRUENCE_TOLERANCE`]; the nodes in the same order)
@@ -1318,5 +1366,56 @@ mod tests {
             agree(&shared, &current);
         }
         assert!(compactions > 0, "the test should reach a compaction");
+    }
+
+    /// Rows whose weights agree within the tolerance take the first such row's weights and
+    /// then gather as rows holding those weights do, to the bit; rows that differ by more
+    /// keep their own; the weights held shrink.
+    #[test]
+    fn rows_of_equal_weights_share_them() {
+        let (rows, nodes) = (120, 30);
+        let mut next = stream(31);
+        let patterns: Vec<Vec<Vec3>> = (0..3)
+            .map(|_| {
+                (0..12)
+                    .map(|_| Vec3::new(next() - 0.5, next(), -next()))
+                    .collect()
+            })
+            .collect();
+        // Every row a pattern, perturbed by round-off (1e-15) or, every tenth row, by 1e-9.
+        let mut current: Vec<Vec<(usize, Vec3)>> = Vec::new();
+        for r in 0..rows {
+            let size = if r % 10 == 9 { 1e-9 } else { 1e-15 };
+            let row = patterns[r % 3]
+                .iter()
+                .enumerate()
+                .map(|(k, g)| ((r + 2 * k) % nodes, g * (1.0 + size * (next() - 0.5))))
+                .collect();
+            current.push(row);
+        }
+        let mut stencils = Stencils::from_rows(&current, nodes);
+        let before = stencils.bytes();
+        stencils.share_equal_weights(SHARED_WEIGHT_TOLERANCE);
+        assert!(2 * stencils.bytes() < before);
+        for r in 0..rows {
+            let own: Vec<Vec3> = current[r].iter().map(|e| e.1).collect();
+            let held = stencils.row_weights(r);
+            let first = stencils.row_weights(r % 3);
+            if r % 10 == 9 {
+                assert_eq!(held, &own[..], "row {r} differs by more than the tolerance");
+            } else {
+                assert_eq!(held, first, "row {r} takes the first equal row's weights");
+            }
+            current[r] = current[r]
+                .iter()
+                .zip(held)
+                .map(|(e, &g)| (e.0, g))
+                .collect();
+        }
+        let fresh = Stencils::from_rows(&current, nodes);
+        let tensor = |r: usize| crate::Mat3::from_fn(|a, b| 1.0 / (1.0 + (r + 3 * a + b) as f64));
+        for j in 0..nodes {
+            assert_eq!(stencils.gather(j, tensor), fresh.gather(j, tensor));
+        }
     }
 }

@@ -338,6 +338,11 @@ impl State {
             stencils
                 .update(model, coupling, None, &points, &changed, &adjacent, None)
                 .map_err(|error| Failure::RkSupport { time: 0.0, error })?;
+            // Congruent neighbourhoods give RK octant rows of the same weights: one copy each.
+            stencils
+                .integration
+                .subcells
+                .share_equal_weights(crate::nodal_integration::SHARED_WEIGHT_TOLERANCE);
             state.approximation = Approximation {
                 stencils: Some(stencils),
                 coefficients: Some(Coefficients::new(model)),
