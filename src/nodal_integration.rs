@@ -1291,6 +1291,21 @@ mod tests {
         assert_eq!(Stencils::from_rows(&current, nodes).index().shift, None);
     }
 
+    /// `count` rows of `length` random weights.
+    fn weight_patterns(
+        next: &mut impl FnMut() -> f64,
+        count: usize,
+        length: usize,
+    ) -> Vec<Vec<Vec3>> {
+        (0..count)
+            .map(|_| {
+                (0..length)
+                    .map(|_| Vec3::new(next() - 0.5, next(), -next()))
+                    .collect()
+            })
+            .collect()
+    }
+
     /// Rows that share their weights read, gradient and gather what the same rows with a
     /// weight per entry do, to the bit, in the uniform layout and after rows of other lengths
     /// have replaced some of them, through compactions; sharing a few blocks takes less memory.
@@ -1298,13 +1313,7 @@ mod tests {
     fn shared_weights_act_as_weights_per_entry() {
         let (rows, nodes) = (240, 50);
         let mut next = stream(23);
-        let patterns: Vec<Vec<Vec3>> = (0..5)
-            .map(|_| {
-                (0..8)
-                    .map(|_| Vec3::new(next() - 0.5, next(), -next()))
-                    .collect()
-            })
-            .collect();
+        let patterns = weight_patterns(&mut next, 5, 8);
         let distinct_nodes = |next: &mut dyn FnMut() -> f64, count: usize| -> Vec<usize> {
             let mut picked = Vec::new();
             while picked.len() < count {
@@ -1375,13 +1384,7 @@ mod tests {
     fn rows_of_equal_weights_share_them() {
         let (rows, nodes) = (120, 30);
         let mut next = stream(31);
-        let patterns: Vec<Vec<Vec3>> = (0..3)
-            .map(|_| {
-                (0..12)
-                    .map(|_| Vec3::new(next() - 0.5, next(), -next()))
-                    .collect()
-            })
-            .collect();
+        let patterns = weight_patterns(&mut next, 3, 12);
         // Every row a pattern, perturbed by round-off (1e-15) or, every tenth row, by 1e-9.
         let mut current: Vec<Vec<(usize, Vec3)>> = Vec::new();
         for r in 0..rows {
