@@ -300,38 +300,6 @@ impl Stencils {
         Stencils::indexed(spans, nodes, Weights::Entries(weights), node_count)
     }
 
-    /// Builds the arrays from rows of `(node, weight)` pairs as [`Self::from_rows`] does, the
-    /// rows with the same `blocks` value sharing one copy of their weights (which must be the
-    /// same, entry for entry).
-    pub fn from_rows_sharing(
-        rows: &[Vec<(usize, Vec3)>],
-        blocks: &[usize],
-        node_count: usize,
-    ) -> Stencils {
-        assert_eq!(rows.len(), blocks.len(), "a block for every row");
-        let mut spans = Vec::with_capacity(rows.len());
-        let mut nodes = Vec::new();
-        let mut pool = Vec::new();
-        let mut start = Vec::with_capacity(rows.len());
-        let mut first: std::collections::HashMap<usize, u32> = std::collections::HashMap::new();
-        for (row, &block) in rows.iter().zip(blocks) {
-            let begin = position(nodes.len());
-            nodes.extend(row.iter().map(|&(j, _)| j as u32));
-            spans.push([begin, position(nodes.len())]);
-            let at = *first.entry(block).or_insert_with(|| {
-                let at = position(pool.len());
-                pool.extend(row.iter().map(|&(_, g)| g));
-                at
-            });
-            debug_assert!(row
-                .iter()
-                .zip(&pool[at as usize..])
-                .all(|(&(_, g), &shared)| g == shared));
-            start.push(at);
-        }
-        Stencils::indexed(spans, nodes, Weights::Shared { pool, start }, node_count)
-    }
-
     /// Lets rows whose weights agree, entry for entry, within `tolerance` of the row's largest
     /// weight component share one copy of them (the first such row's), when that at least
     /// halves the weights held; otherwise leaves them as they are. The rows, their nodes and
@@ -587,11 +555,18 @@ impl Stencils {
                     crate::mat3::add_mul_vector(&mut f, &t(r), g);
                 }
             }
-            (None, _) => {
+            (None, Weights::Entries(weights)) => {
                 let span = index.range(node);
                 for (&r, &e) in index.rows[span.clone()].iter().zip(&index.entries[span]) {
-                    let (r, e) = (r as usize, e as usize);
-                    crate::mat3::add_mul_vector(&mut f, &t(r), self.weight(r, e));
+                    crate::mat3::add_mul_vector(&mut f, &t(r as usize), &weights[e as usize]);
+                }
+            }
+            (None, Weights::Shared { pool, start }) => {
+                let span = index.range(node);
+                for (&r, &e) in index.rows[span.clone()].iter().zip(&index.entries[span]) {
+                    let r = r as usize;
+                    let g = &pool[(start[r] + e - self.spans[r][0]) as usize];
+                    crate::mat3::add_mul_vector(&mut f, &t(r), g);
                 }
             }
         }
@@ -821,34 +796,32 @@ fn congruent_octants(mesh: &Mesh) -> Result<(Vec<fe::Octants>, Vec<usize>), Dege
     // tolerance decides.
     let key = |(d, size): &([Vec3; 7], f64)| -> Vec<i64> {
         d.iter()
-            .flat_map(|v| {
-                v.iter()
-                    .map(|&c| (c / size * 1e6).round() as i64)
-                    .collect::<Vec<_>>()
-            })
+            .flat_map(|v| v.iter().map(|&c| (c / size * 1e6).round() as i64))
             .collect()
     };
     let mut candidates: HashMap<Vec<i64>, Vec<usize>> = HashMap::new();
-    let mut first_of_shape: Vec<usize> = Vec::new();
+    // The first element of each shape and its offsets.
+    let mut first_of_shape: Vec<(usize, [Vec3; 7])> = Vec::new();
     let mut shape_of = Vec::with_capacity(mesh.hexes.len());
-    for hex in &mesh.hexes {
+    for (e, hex) in mesh.hexes.iter().enumerate() {
         let own = offsets(hex);
         let bucket = candidates.entry(key(&own)).or_default();
         let same = bucket.iter().copied().find(|&s| {
-            let (d, _) = offsets(&mesh.hexes[first_of_shape[s]]);
-            d.iter()
+            first_of_shape[s]
+                .1
+                .iter()
                 .zip(&own.0)
                 .all(|(a, b)| (a - b).amax() <= CONGRUENCE_TOLERANCE * own.1)
         });
         shape_of.push(same.unwrap_or_else(|| {
-            first_of_shape.push(shape_of.len());
+            first_of_shape.push((e, own.0));
             bucket.push(first_of_shape.len() - 1);
             first_of_shape.len() - 1
         }));
     }
     let shapes = first_of_shape
         .iter()
-        .map(|&e| {
+        .map(|&(e, _)| {
             fe::octants(&mesh.hexes[e].map(|i| mesh.nodes[i])).map_err(|bad| DegenerateElement {
                 element: e,
                 min_det: bad.min_det,
@@ -873,7 +846,8 @@ impl NodalIntegration {
     ///
     /// Elements congruent by translation share one evaluation of their octants
     /// ([`congruent_octants`]), and when at most half of the elements have a shape of their
-    /// own, their sub-cell rows share its weights ([`Stencils::from_rows_sharing`]).
+    /// own, their sub-cell rows share its weights (rows of one shape's octant have the same
+    /// weights to the bit: [`Stencils::share_equal_weights`] with no tolerance).
     pub fn fe(mesh: &Mesh) -> Result<NodalIntegration, DegenerateElement> {
         let (shapes, shape_of) = congruent_octants(mesh)?;
         let octants: Vec<&fe::Octants> = shape_of.iter().map(|&s| &shapes[s]).collect();
@@ -882,7 +856,6 @@ impl NodalIntegration {
         let mut volume = vec![0.0; n];
         let mut point_rows = Vec::with_capacity(n);
         let mut subcell_rows = Vec::with_capacity(8 * mesh.hexes.len());
-        let mut subcell_blocks = Vec::with_capacity(8 * mesh.hexes.len());
         let mut subcell_volume = Vec::with_capacity(8 * mesh.hexes.len());
         let mut subcell_offsets = Vec::with_capacity(n + 1);
         subcell_offsets.push(0);
@@ -903,7 +876,6 @@ impl NodalIntegration {
                     }
                 }
                 subcell_rows.push(sub);
-                subcell_blocks.push(8 * shape_of[e] + a);
                 subcell_volume.push(vk);
             }
             row.sort_by_key(|(j, _)| *j);
@@ -916,10 +888,12 @@ impl NodalIntegration {
         let mut ni = NodalIntegration {
             volume,
             points: Stencils::from_rows(&vec![Vec::new(); n], n).without_index(),
-            subcells: if 2 * shapes.len() <= mesh.hexes.len() {
-                Stencils::from_rows_sharing(&subcell_rows, &subcell_blocks, n)
-            } else {
-                Stencils::from_rows(&subcell_rows, n)
+            subcells: {
+                let mut subcells = Stencils::from_rows(&subcell_rows, n);
+                if 2 * shapes.len() <= mesh.hexes.len() {
+                    subcells.share_equal_weights(0.0);
+                }
+                subcells
             },
             subcell_volume,
             subcell_offsets,
@@ -1334,7 +1308,8 @@ mod tests {
                     .collect()
             })
             .collect();
-        let mut shared = Stencils::from_rows_sharing(&current, &blocks, nodes);
+        let mut shared = Stencils::from_rows(&current, nodes);
+        shared.share_equal_weights(0.0);
         let entries = Stencils::from_rows(&current, nodes);
         assert!(2 * shared.bytes() < entries.bytes());
         assert_eq!(shared.index().shift, Some(3));
