@@ -56,11 +56,13 @@ pub(super) fn evolve(model: &Model, state: &mut State) -> Result<bool, Failure> 
         .collect();
     nodes.sort_unstable();
     nodes.dedup();
+    // Only a point with a basis of its own can be due for another (none before the first
+    // re-basing), so the scan of every point's row is skipped until then.
     if let Some(stencils) = state
         .approximation
         .stencils
         .as_ref()
-        .filter(|_| !nodes.is_empty())
+        .filter(|s| !nodes.is_empty() && s.bases.is_some())
     {
         let ni = &stencils.integration;
         let mut marked = vec![false; model.points()];
