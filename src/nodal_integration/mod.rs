@@ -161,7 +161,7 @@ impl NodalIntegration {
     /// Builds FE nodal stencils and octant sub-cells for `mesh` (reference configuration).
     ///
     /// Elements congruent by translation share one evaluation of their octants
-    /// ([`congruent_octants`]), and when at most half of the elements have a shape of their
+    /// (`congruent_octants`), and when at most half of the elements have a shape of their
     /// own, their sub-cell rows share its weights (rows of one shape's octant have the same
     /// weights to the bit: [`Stencils::share_equal_weights`] with no tolerance).
     pub fn fe(mesh: &Mesh) -> Result<NodalIntegration, DegenerateElement> {

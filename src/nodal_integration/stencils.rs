@@ -27,8 +27,11 @@ pub struct Stencils {
     weights: Weights,
     /// The transposed index over every row, or none where no force is gathered through all
     /// of them: the point rows, whose forces go through their octants or through
-    /// [`NodalIntegration::point_gather`](super::NodalIntegration::point_gather), and whose users scan them
-    /// ([`NodalIntegration::point_rows_using_any`](super::NodalIntegration::point_rows_using_any)).
+    /// [`NodalIntegration::point_gather`], and whose users scan them
+    /// ([`NodalIntegration::point_rows_using_any`]).
+    ///
+    /// [`NodalIntegration::point_gather`]: super::NodalIntegration::point_gather
+    /// [`NodalIntegration::point_rows_using_any`]: super::NodalIntegration::point_rows_using_any
     pub by_node: Option<Transposed>,
     /// Entries in no row's span, left by replaced rows.
     holes: usize,
@@ -41,7 +44,9 @@ enum Weights {
     Entries(Vec<Vec3>),
     /// Blocks that rows share: row r's weights are `pool[start[r]..]`, one per entry of its
     /// span. The FE octants of elements congruent by translation have the same weights
-    /// ([`NodalIntegration::fe`](super::NodalIntegration::fe)), so a structured mesh keeps one block per octant shape.
+    /// ([`NodalIntegration::fe`]), so a structured mesh keeps one block per octant shape.
+    ///
+    /// [`NodalIntegration::fe`]: super::NodalIntegration::fe
     Shared { pool: Vec<Vec3>, start: Vec<u32> },
 }
 
