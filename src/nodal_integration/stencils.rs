@@ -247,7 +247,7 @@ impl Stencils {
     /// halves the weights held; otherwise leaves them as they are. The rows, their nodes and
     /// the transposed index do not change.
     pub fn share_equal_weights(&mut self, tolerance: f64) {
-        let entries: usize = (0..self.rows()).map(|r| self.range(r).len()).sum();
+        let entries = self.nodes.len() - self.holes;
         let mut pool: Vec<Vec3> = Vec::new();
         let mut start = Vec::with_capacity(self.rows());
         let mut patterns = Patterns::default();
@@ -390,8 +390,7 @@ impl Stencils {
                 // Keep the blocks some row still reads, each once, shared as before (a
                 // block is its start and length: an empty row's start can be a later row's).
                 let mut kept = Vec::new();
-                let mut moved: std::collections::HashMap<(u32, usize), u32> =
-                    std::collections::HashMap::new();
+                let mut moved: HashMap<(u32, usize), u32> = HashMap::new();
                 for (r, at) in blocks.iter_mut().enumerate() {
                     let len = range(self.spans[r]).len();
                     *at = *moved.entry((*at, len)).or_insert_with(|| {
@@ -694,13 +693,12 @@ impl<T: Copy> Patterns<T> {
             .chain([pattern.len() as i64])
             .collect();
         let same = self.candidates.get(&key).and_then(|bucket| {
+            // A candidate has the pattern's length: the key holds it.
             bucket.iter().copied().find(|&candidate| {
-                let other = stored(candidate);
-                other.len() == pattern.len()
-                    && other
-                        .iter()
-                        .zip(pattern)
-                        .all(|(a, b)| (a - b).amax() <= tolerance * scale)
+                stored(candidate)
+                    .iter()
+                    .zip(pattern)
+                    .all(|(a, b)| (a - b).amax() <= tolerance * scale)
             })
         });
         same.ok_or(key)
