@@ -422,17 +422,38 @@ impl Kcc {
 
     /// ψ(p), the ratio of the tensile to the compressive meridian (module docs).
     pub fn psi(&self, p: f64) -> f64 {
+        self.psi_with(p, &self.constants())
+    }
+
+    /// What the surfaces read of the parameters alone, computed once for an update (its
+    /// return evaluates the surfaces a dozen times).
+    fn constants(&self) -> Constants {
         let fc = self.compressive_strength;
-        let at_uniaxial = self.uniaxial_meridian_ratio().clamp(0.5, 1.0);
+        let psi_uniaxial = self.uniaxial_meridian_ratio().clamp(0.5, 1.0);
         let biaxial_strength = 1.15 * fc;
         let p_biaxial = 2.0 / 3.0 * biaxial_strength;
-        let at_biaxial = (biaxial_strength / self.max_formula(p_biaxial)).clamp(at_uniaxial, 1.0);
+        let psi_biaxial = (biaxial_strength / self.max_formula(p_biaxial)).clamp(psi_uniaxial, 1.0);
+        let mut constants = Constants {
+            lambda_m: self.lambda_m(),
+            psi_uniaxial,
+            psi_biaxial,
+            p_biaxial,
+            max_at_zero: 0.0,
+        };
+        constants.max_at_zero = self.max_with(0.0, &constants).1;
+        constants
+    }
+
+    /// ψ(p) with the constants `c` of [`Kcc::constants`].
+    fn psi_with(&self, p: f64, c: &Constants) -> f64 {
+        let fc = self.compressive_strength;
+        let (at_uniaxial, at_biaxial) = (c.psi_uniaxial, c.psi_biaxial);
         if p <= 0.0 {
             0.5
         } else if p <= fc / 3.0 {
             0.5 + (at_uniaxial - 0.5) * p / (fc / 3.0)
-        } else if p <= p_biaxial {
-            at_uniaxial + (at_biaxial - at_uniaxial) * (p - fc / 3.0) / (p_biaxial - fc / 3.0)
+        } else if p <= c.p_biaxial {
+            at_uniaxial + (at_biaxial - at_uniaxial) * (p - fc / 3.0) / (c.p_biaxial - fc / 3.0)
         } else {
             at_biaxial
         }
@@ -453,30 +474,47 @@ impl Kcc {
 
     /// The maximum surface Δσ_m(p) on the compressive meridian (static).
     pub fn max_surface_at(&self, p: f64) -> f64 {
+        self.max_with(p, &self.constants()).1
+    }
+
+    /// ψ(p) and the maximum surface Δσ_m(p), with the constants `c`.
+    fn max_with(&self, p: f64, c: &Constants) -> (f64, f64) {
         let (fc, ft) = (self.compressive_strength, self.tensile_strength);
-        if p >= fc / 3.0 {
+        let psi = self.psi_with(p, c);
+        let max = if p >= fc / 3.0 {
             self.max_formula(p)
         } else {
-            (1.5 * (p + ft) / self.psi(p)).max(0.0)
-        }
+            (1.5 * (p + ft) / psi).max(0.0)
+        };
+        (psi, max)
     }
 
     /// The yield surface Δσ_y(p) (static), never above the maximum surface.
     pub fn yield_surface_at(&self, p: f64) -> f64 {
+        let c = self.constants();
+        self.yield_with(p, self.max_with(p, &c).1, &c)
+    }
+
+    /// The yield surface at p where the maximum surface is `max`, with the constants `c`.
+    fn yield_with(&self, p: f64, max: f64, c: &Constants) -> f64 {
         let [a0, a1, a2] = self.yield_surface;
-        let max = self.max_surface_at(p);
         if p >= 0.0 {
             (a0 + p / (a1 + a2 * p)).min(max)
         } else {
-            max * (a0 / self.max_surface_at(0.0)).min(1.0)
+            max * (a0 / c.max_at_zero).min(1.0)
         }
     }
 
     /// The residual surface Δσ_r(p) (static), never above the maximum surface.
     pub fn residual_surface_at(&self, p: f64) -> f64 {
+        self.residual_with(p, self.max_surface_at(p))
+    }
+
+    /// The residual surface at p where the maximum surface is `max`.
+    fn residual_with(&self, p: f64, max: f64) -> f64 {
         let [a1, a2] = self.residual_surface;
         if p > 0.0 {
-            (p / (a1 + a2 * p)).min(self.max_surface_at(p))
+            (p / (a1 + a2 * p)).min(max)
         } else {
             0.0
         }
@@ -484,14 +522,21 @@ impl Kcc {
 
     /// The current surface Δσ(p, λ) on the compressive meridian, static.
     pub fn surface_at(&self, p: f64, lambda: f64) -> f64 {
+        self.surface_with(p, lambda, &self.constants()).1
+    }
+
+    /// ψ(p) and the current surface Δσ(p, λ), with the constants `c`.
+    fn surface_with(&self, p: f64, lambda: f64, c: &Constants) -> (f64, f64) {
         let eta = self.eta_of(lambda);
-        let m = self.max_surface_at(p);
-        if lambda <= self.lambda_m() {
-            eta * (m - self.yield_surface_at(p)) + self.yield_surface_at(p)
+        let (psi, m) = self.max_with(p, c);
+        let surface = if lambda <= c.lambda_m {
+            let y = self.yield_with(p, m, c);
+            eta * (m - y) + y
         } else {
-            let r = self.residual_surface_at(p);
+            let r = self.residual_with(p, m);
             eta * (m - r) + r
-        }
+        };
+        (psi, surface)
     }
 
     /// The dynamic increase factor at pressure p and effective strain rate `rate`.
@@ -501,15 +546,14 @@ impl Kcc {
         }
         let fc = self.compressive_strength;
         let [tension_limit, compression_limit] = self.rate_limits;
-        let (t, c) = (
-            dif_tension(rate.min(tension_limit), fc),
-            dif_compression(rate.min(compression_limit), fc),
-        );
+        let t = || dif_tension(rate.min(tension_limit), fc);
+        let c = || dif_compression(rate.min(compression_limit), fc);
         if p <= 0.0 {
-            t
+            t()
         } else if p >= fc / 3.0 {
-            c
+            c()
         } else {
+            let (t, c) = (t(), c());
             t + (c - t) * p / (fc / 3.0)
         }
     }
@@ -596,7 +640,8 @@ impl Kcc {
             _ => (1.0, 1.0),
         };
         let (_, g) = self.moduli();
-        let lambda_m = self.lambda_m();
+        let constants = self.constants();
+        let lambda_m = constants.lambda_m;
         let ft = self.tensile_strength;
         let s_trial = deviator(sigma) + 2.0 * g * deviator(strain);
         let q_trial = (1.5 * s_trial.dot(&s_trial)).sqrt();
@@ -613,6 +658,7 @@ impl Kcc {
         } else {
             1.0
         };
+        let lode = Lode::of(cos3);
         let ev = history[VOLUMETRIC_STRAIN];
         let ep_v0 = history[PLASTIC_VOLUMETRIC_STRAIN];
         let (lambda_t0, lambda_c0) = (history[LAMBDA_TENSION], history[LAMBDA_COMPRESSION]);
@@ -625,9 +671,9 @@ impl Kcc {
         let rf = self.rate_factor(p_trial, rate);
         let slope = {
             let h = 1e-2 * self.compressive_strength;
-            let surface = |p: f64| rf * self.surface_at(p / rf, lambda0);
-            let lode = willam_warnke(cos3, self.psi(p_trial / rf));
-            lode * (surface(p_trial + h) - surface(p_trial - h)) / (2.0 * h)
+            let surface = |p: f64| rf * self.surface_with(p / rf, lambda0, &constants).1;
+            let ratio = lode.ratio(self.psi_with(p_trial / rf, &constants));
+            ratio * (surface(p_trial + h) - surface(p_trial - h)) / (2.0 * h)
         };
         let at = |dp: f64| {
             let mut compaction = history[COMPACTION];
@@ -640,9 +686,9 @@ impl Kcc {
                 (self.b[1], scale_tension)
             };
             let d_lambda = soften(lambda0, dp / (rf * bracket.powf(exponent)), scale, lambda_m);
-            let r = willam_warnke(cos3, self.psi(p / rf));
+            let (psi, surface) = self.surface_with(p / rf, lambda0 + d_lambda, &constants);
             Returned {
-                q: r * rf * self.surface_at(p / rf, lambda0 + d_lambda),
+                q: lode.ratio(psi) * rf * surface,
                 p,
                 d_lambda,
                 dilatancy,
@@ -650,7 +696,8 @@ impl Kcc {
                 k_unload,
             }
         };
-        let q0 = at(0.0).q;
+        let elastic = at(0.0);
+        let q0 = elastic.q;
         let dp = if q_trial <= q0 {
             0.0
         } else {
@@ -672,7 +719,7 @@ impl Kcc {
             dilatancy,
             compaction,
             k_unload,
-        } = at(dp);
+        } = if dp == 0.0 { elastic } else { at(dp) };
         let s = if dp > 0.0 && q_trial > 0.0 {
             s_trial * (q / q_trial)
         } else {
@@ -711,8 +758,8 @@ impl Kcc {
         history[PLASTIC_VOLUMETRIC_STRAIN] = ep_v;
         history[COMPACTION] = compaction;
         history[RATE_FACTOR] = rf;
-        let r = willam_warnke(cos3, self.psi(p / rf));
-        history[STRENGTH] = r * rf * self.surface_at(p / rf, lambda);
+        let (psi, surface) = self.surface_with(p / rf, lambda, &constants);
+        history[STRENGTH] = lode.ratio(psi) * rf * surface;
     }
 }
 
@@ -729,6 +776,7 @@ fn soften(lambda: f64, d_lambda: f64, scale: f64, peak: f64) -> f64 {
 }
 
 /// The state a trial plastic strain increment returns to.
+#[derive(Clone, Copy)]
 struct Returned {
     /// The surface q at the end pressure and damage (Pa).
     q: f64,
@@ -748,22 +796,53 @@ struct Returned {
 /// tensile meridian, −1 on the compressive one) to the compressive meridian, for a ratio ψ
 /// of the tensile to the compressive meridian in [½, 1].
 pub fn willam_warnke(cos3: f64, psi: f64) -> f64 {
-    let psi = psi.clamp(0.5, 1.0);
-    // θ from the tensile meridian: cos 3θ = 1 at θ = 0, −1 at θ = 60°.
-    let theta = cos3.clamp(-1.0, 1.0).acos() / 3.0;
-    let c = theta.cos();
-    let a = 1.0 - psi * psi;
-    let num = 2.0 * a * c
-        + (2.0 * psi - 1.0)
-            * (4.0 * a * c * c + 5.0 * psi * psi - 4.0 * psi)
-                .max(0.0)
-                .sqrt();
-    let den = 4.0 * a * c * c + (1.0 - 2.0 * psi).powi(2);
-    if den > 0.0 {
-        num / den
-    } else {
-        1.0
+    Lode::of(cos3).ratio(psi)
+}
+
+/// The Lode angle's part of [`willam_warnke`], cos θ, computed once for a deviator.
+#[derive(Clone, Copy)]
+struct Lode(f64);
+
+impl Lode {
+    /// At cos 3θ = `cos3`.
+    fn of(cos3: f64) -> Lode {
+        // θ from the tensile meridian: cos 3θ = 1 at θ = 0, −1 at θ = 60°.
+        let theta = cos3.clamp(-1.0, 1.0).acos() / 3.0;
+        Lode(theta.cos())
     }
+
+    /// The ratio r′ for a ratio ψ of the tensile to the compressive meridian.
+    fn ratio(self, psi: f64) -> f64 {
+        let psi = psi.clamp(0.5, 1.0);
+        let c = self.0;
+        let a = 1.0 - psi * psi;
+        let num = 2.0 * a * c
+            + (2.0 * psi - 1.0)
+                * (4.0 * a * c * c + 5.0 * psi * psi - 4.0 * psi)
+                    .max(0.0)
+                    .sqrt();
+        let den = 4.0 * a * c * c + (1.0 - 2.0 * psi).powi(2);
+        if den > 0.0 {
+            num / den
+        } else {
+            1.0
+        }
+    }
+}
+
+/// What the surfaces read of the parameters alone ([`Kcc::constants`]).
+#[derive(Clone, Copy)]
+struct Constants {
+    /// λ_m ([`Kcc::lambda_m`]).
+    lambda_m: f64,
+    /// ψ at p = f′c/3, clamped to [½, 1].
+    psi_uniaxial: f64,
+    /// ψ at the biaxial point, clamped to [ψ at f′c/3, 1].
+    psi_biaxial: f64,
+    /// The biaxial point's pressure, ⅔ · 1.15 f′c (Pa).
+    p_biaxial: f64,
+    /// The maximum surface at p = 0 (Pa).
+    max_at_zero: f64,
 }
 
 #[cfg(test)]
