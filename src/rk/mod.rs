@@ -58,8 +58,8 @@ mod stencils;
 
 pub use neighbours::{CellGrid, Neighbours};
 pub use stencils::{
-    boundary_integrals, nodal_value_rows, nodal_values, octant_face_points, smoothed_rows,
-    smoothed_stencils, FacePoint, MapRow, PointRows,
+    boundary_integrals, nodal_value_rows, nodal_values, octant_face_points, point_values_bytes,
+    smoothed_rows, smoothed_stencils, FacePoint, MapRow, PointRows, PointValues,
 };
 
 /// The cubic B-spline kernel and its derivative with respect to z.
@@ -574,6 +574,46 @@ mod tests {
                 "node {j}"
             );
         }
+    }
+
+    /// A conversion front crossing a distorted 6³-node block in four steps (R raised node by
+    /// node along x, through ramp values to 1): the rows summed from kept face values are the
+    /// rows evaluated afresh, to the bit, at every step; values are kept while an element is
+    /// converting, and none is left once every R is 1.
+    #[test]
+    fn kept_face_values_give_the_rows_evaluated_afresh() {
+        let h = 0.01;
+        let mut mesh = crate::mesh::Mesh::block(Vec3::zeros(), Vec3::repeat(5.0 * h), [5, 5, 5]);
+        for (x, p) in mesh.nodes.iter_mut().zip(lattice(6, h, 0.15)) {
+            *x = p;
+        }
+        let ni = crate::nodal_integration::NodalIntegration::fe(&mesh).unwrap();
+        let support = supports(&mesh, DEFAULT_SUPPORT).unwrap();
+        let neighbours = Neighbours::new(&mesh.nodes, &support);
+        let adjacent = mesh.node_elements();
+        let all: Vec<usize> = (0..mesh.nodes.len()).collect();
+        let mut kept = vec![PointValues::new(); all.len()];
+        let mut coupling = vec![0.0; all.len()];
+        let mut ever_kept = false;
+        for front in [1.5, 2.5, 3.5, 7.0] {
+            for (r, x) in coupling.iter_mut().zip(&mesh.nodes) {
+                *r = (front - x.x / h).clamp(0.0, 1.0).max(*r);
+            }
+            let rows = |kept: Option<&mut [PointValues]>| {
+                let (c, n) = (Some(&coupling[..]), Some(&neighbours));
+                smoothed_rows(&mesh, &adjacent, &ni, &support, n, c, None, &all, None, kept)
+                    .unwrap()
+            };
+            let fresh = rows(None);
+            let summed = rows(Some(&mut kept));
+            for (i, (a, b)) in fresh.iter().zip(&summed).enumerate() {
+                assert_eq!(a.point, b.point, "front {front}, point {i}");
+                assert_eq!(a.cells, b.cells, "front {front}, point {i}'s octants");
+            }
+            ever_kept |= kept.iter().any(|v| !v.is_empty());
+        }
+        assert!(ever_kept, "no values were kept while the front crossed");
+        assert!(kept.iter().all(Vec::is_empty), "values left with every R at 1");
     }
 
     /// The grid finds exactly the nodes a brute-force search finds, in increasing order, for

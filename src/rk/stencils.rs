@@ -80,6 +80,8 @@ enum Entry {
 /// whose kernel covers the point. The RK functions are evaluated only where R(x) > 0, over the
 /// kernel neighbours among `candidates` (the octant's, [`octant_candidates`]); `scale` is
 /// their basis scaling.
+/// With `kept` (the octant's kept values and the face point's number among them), the RK
+/// values at the point are taken from it once computed, and kept in it when computed here.
 #[allow(clippy::too_many_arguments)]
 fn coupled_values(
     neighbours: Option<&Neighbours>,
@@ -89,6 +91,7 @@ fn coupled_values(
     fp: &FacePoint,
     coupling: Option<&[f64]>,
     scratch: &mut (Vec<usize>, Vec<f64>),
+    kept: Option<(&mut OctantValues, usize)>,
     mut add: impl FnMut(Entry, f64),
 ) -> Result<(), IllConditioned> {
     let r = coupling.map_or(1.0, |c| (0..8).map(|b| fp.shape[b] * c[hex[b]]).sum());
@@ -99,13 +102,102 @@ fn coupled_values(
     }
     if r > 0.0 {
         let (near, phi) = scratch;
-        let neighbours = neighbours.expect("R > 0 needs RK supports");
-        neighbours.values_among(fp.position, scale, candidates, near, phi)?;
+        match kept {
+            Some((octant, q)) if octant.faces[q].is_some() => {
+                let (near, phi) = octant.face(q);
+                for (&k, &f) in near.iter().zip(phi) {
+                    add(Entry::Candidate(k as usize), r * f);
+                }
+                return Ok(());
+            }
+            kept => {
+                let neighbours = neighbours.expect("R > 0 needs RK supports");
+                neighbours.values_among(fp.position, scale, candidates, near, phi)?;
+                if let Some((octant, q)) = kept {
+                    octant.keep(q, near, phi);
+                }
+            }
+        }
         for (&k, &f) in near.iter().zip(phi.iter()) {
             add(Entry::Candidate(k), r * f);
         }
     }
     Ok(())
+}
+
+/// The RK values at an octant's face points, kept between the rebuilds of its row. They do
+/// not depend on the coupling field, only on the octant's candidates (the kernels and the
+/// links), so while an element's corners convert one by one its octants' rows are summed
+/// again from them rather than evaluated again: Φ = (1 − R) N + R φ at each face point with
+/// the present R.
+#[derive(Clone, Debug, Default)]
+pub struct OctantValues {
+    /// The octant's candidates the values were computed among.
+    candidates: Vec<u32>,
+    /// Each face point's range in `near` and `phi`, once a rebuild needed its values (R > 0
+    /// there).
+    faces: [Option<(u32, u32)>; 24],
+    /// The positions, among `candidates`, of the nodes whose kernels cover the face points.
+    near: Vec<u16>,
+    /// φ_J at the face points, in the order of `near`.
+    phi: Vec<f64>,
+}
+
+impl OctantValues {
+    /// Empty values for the candidates `candidates`.
+    fn new(candidates: &[usize]) -> OctantValues {
+        OctantValues {
+            candidates: candidates.iter().map(|&c| c as u32).collect(),
+            ..OctantValues::default()
+        }
+    }
+
+    /// Whether the values were computed among the candidates `candidates`.
+    fn among(&self, candidates: &[usize]) -> bool {
+        self.candidates
+            .iter()
+            .map(|&c| c as usize)
+            .eq(candidates.iter().copied())
+    }
+
+    /// Face point q's values: the positions among the candidates and φ.
+    fn face(&self, q: usize) -> (&[u16], &[f64]) {
+        let (start, end) = self.faces[q].expect("the face point's values are kept");
+        let range = start as usize..end as usize;
+        (&self.near[range.clone()], &self.phi[range])
+    }
+
+    /// Keeps face point q's values.
+    fn keep(&mut self, q: usize, near: &[usize], phi: &[f64]) {
+        let start = self.near.len() as u32;
+        self.near.extend(near.iter().map(|&k| k as u16));
+        self.phi.extend_from_slice(phi);
+        self.faces[q] = Some((start, self.near.len() as u32));
+    }
+
+    /// Gives back the room the vectors grew beyond their entries.
+    fn shrink(&mut self) {
+        self.near.shrink_to_fit();
+        self.phi.shrink_to_fit();
+    }
+
+    /// Memory held (bytes).
+    fn bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + self.candidates.capacity() * 4
+            + self.near.capacity() * 2
+            + self.phi.capacity() * 8
+    }
+}
+
+/// The kept RK values of a point's octants, one per (element, corner) pair of the point in the
+/// order of [`crate::mesh::Mesh::node_elements`]; empty when none is kept.
+pub type PointValues = Vec<Option<Box<OctantValues>>>;
+
+/// Memory held by a point's kept values (bytes).
+pub fn point_values_bytes(values: &PointValues) -> usize {
+    values.capacity() * std::mem::size_of::<Option<Box<OctantValues>>>()
+        + values.iter().flatten().map(|v| v.bytes()).sum::<usize>()
 }
 
 /// Fills `out` with the RK candidates whose node `keep` accepts for the face points `points` of
@@ -164,6 +256,7 @@ pub fn smoothed_stencils(
         None,
         &all,
         None,
+        None,
     )?;
     let mut point_rows = Vec::with_capacity(mesh.nodes.len());
     let mut subcell_rows = Vec::with_capacity(integration.subcell_volume.len());
@@ -221,7 +314,10 @@ fn split_row(row: impl IntoIterator<Item = ((usize, u8), Vec3)>, volume: f64) ->
 /// over the nodes and their supports; in a symmetric model it holds the mirror images of the
 /// nodes whose kernels cross a plane ([`Neighbours::with_images`]). With `unchanged`, the
 /// octants (point, element) it names keep their rows in `integration.subcells` (a conversion
-/// changes only the octants of the elements whose nodes' R changed).
+/// changes only the octants of the elements whose nodes' R changed). With `kept` (one entry per
+/// point of `points`), the RK values at the octants' face points are taken from it where its
+/// candidates are still the octant's, and kept in it for the octants of elements with a
+/// corner still short of R = 1 ([`OctantValues`]); the rows are the same to the bit.
 #[allow(clippy::too_many_arguments)]
 pub fn smoothed_rows(
     mesh: &crate::mesh::Mesh,
@@ -233,13 +329,28 @@ pub fn smoothed_rows(
     links: Option<&crate::fracture::FractureState>,
     points: &[usize],
     unchanged: Option<&(dyn Fn(usize, usize) -> bool + Sync)>,
+    kept: Option<&mut [PointValues]>,
 ) -> Result<Vec<PointRows>, IllConditioned> {
     use rayon::prelude::*;
     use std::collections::BTreeMap;
+    let keep_values = kept.is_some();
+    let mut none = Vec::new();
+    let kept = match kept {
+        Some(kept) => kept,
+        None => {
+            none.resize(points.len(), PointValues::new());
+            &mut none[..]
+        }
+    };
+    assert_eq!(kept.len(), points.len(), "one kept entry per point");
     points
         .par_iter()
-        .map(|&i| {
+        .zip(kept.par_iter_mut())
+        .map(|(&i, values)| {
             let adjacent = &adjacent[i];
+            if keep_values {
+                values.resize(adjacent.len(), None);
+            }
             let mut scratch = (Vec::new(), Vec::new());
             let mut candidates = Vec::new();
             let (mut keys, mut candidate_slots, mut sums) = (Vec::new(), Vec::new(), Vec::new());
@@ -254,6 +365,9 @@ pub fn smoothed_rows(
             for (slot, &(e, a)) in adjacent.iter().enumerate() {
                 let k = integration.subcell_offsets[i] + slot;
                 if links.is_some_and(|l| !l.alive[e]) {
+                    if keep_values {
+                        values[slot] = None;
+                    }
                     rows.cells.push(Vec::new());
                     rows.cell_images.push(Vec::new());
                     continue;
@@ -298,24 +412,43 @@ pub fn smoothed_rows(
                 keys.extend(candidates.iter().map(|&c| source(c)));
                 keys.sort_unstable();
                 keys.dedup();
-                let slot = |key: (usize, u8)| {
+                let slot_of = |key: (usize, u8)| {
                     keys.binary_search(&key)
                         .expect("every entry's key is among the slots")
                 };
-                let corner_slots: [usize; 8] = std::array::from_fn(|b| slot((hex[b], 0)));
+                let corner_slots: [usize; 8] = std::array::from_fn(|b| slot_of((hex[b], 0)));
                 candidate_slots.clear();
-                candidate_slots.extend(candidates.iter().map(|&c| slot(source(c))));
+                candidate_slots.extend(candidates.iter().map(|&c| slot_of(source(c))));
                 sums.clear();
                 sums.resize(keys.len(), None);
-                for fp in face_points {
+                // Values are kept while the element has a corner short of R = 1, whose
+                // conversion would change the octant's row again; the last rebuild still
+                // uses them.
+                let converting = coupling.is_some_and(|c| hex.iter().any(|&n| c[n] < 1.0));
+                let mut octant = match values.get_mut(slot) {
+                    Some(kept) => {
+                        if kept.as_ref().is_some_and(|v| !v.among(&candidates)) {
+                            *kept = None;
+                        }
+                        // (A face point's values name their candidates in 16 bits.)
+                        let fits = !candidates.is_empty() && candidates.len() <= 1 << 16;
+                        if kept.is_none() && converting && fits {
+                            *kept = Some(Box::new(OctantValues::new(&candidates)));
+                        }
+                        kept.as_deref_mut()
+                    }
+                    _ => None,
+                };
+                for (q, fp) in face_points.iter().enumerate() {
                     let found = coupled_values(
                         neighbours,
                         scale,
                         &candidates,
                         hex,
-                        &fp,
+                        fp,
                         coupling,
                         &mut scratch,
+                        octant.as_deref_mut().map(|o| (o, q)),
                         |entry, f| {
                             if f != 0.0 {
                                 let s = match entry {
@@ -340,6 +473,15 @@ pub fn smoothed_rows(
                         other => other?,
                     }
                 }
+                if keep_values {
+                    if converting {
+                        if let Some(kept) = values[slot].as_mut() {
+                            kept.shrink();
+                        }
+                    } else {
+                        values[slot] = None;
+                    }
+                }
                 let cell = keys
                     .iter()
                     .zip(&sums)
@@ -354,6 +496,9 @@ pub fn smoothed_rows(
             let vi = integration.volume[i];
             if vi != 0.0 {
                 (rows.point, rows.point_images) = split_row(point, vi);
+            }
+            if values.iter().all(Option::is_none) {
+                *values = PointValues::new();
             }
             Ok(rows)
         })
@@ -500,6 +645,7 @@ pub fn boundary_integrals(
                         fp,
                         coupling,
                         &mut scratch,
+                        None,
                         |entry, f| {
                             let j = match entry {
                                 Entry::Corner(b) => hex[b],

@@ -6,8 +6,10 @@ use super::Model;
 use crate::fracture::FractureState;
 use crate::nodal_integration::{ImageStencils, NodalIntegration};
 use crate::rebase::Basis;
+use crate::rk::PointValues;
 use crate::transform::NodalMap;
 use crate::Mat3;
+use std::collections::HashMap;
 
 /// The stencils of a state whose coupling field or links differ from the model's FE ones,
 /// and the map u = Λ d once some point has R > 0.
@@ -20,7 +22,17 @@ pub struct LiveStencils {
     /// The basis of every point, once some point has been re-based (None: the reference
     /// configuration's).
     pub bases: Option<Vec<Option<Basis>>>,
+    /// The RK values at the face points of the octants in elements that are converting
+    /// (some corner with R < 1), by point, with the update that last rebuilt the point: a
+    /// conversion sums those octants' rows again from them ([`crate::rk::smoothed_rows`]).
+    kept: HashMap<usize, (u64, PointValues)>,
+    /// The number of updates so far.
+    updates: u64,
 }
+
+/// The number of updates after which the kept values of a point no update has rebuilt are
+/// dropped: a conversion front that has stopped leaves no values behind.
+const KEPT_UPDATES: u64 = 32;
 
 /// The map between RK coefficients and nodal values.
 #[derive(Clone, Debug)]
@@ -62,6 +74,8 @@ impl LiveStencils {
             integration: model.integration.clone(),
             rk: None,
             bases: None,
+            kept: HashMap::new(),
+            updates: 0,
         }
     }
 
@@ -113,6 +127,13 @@ impl LiveStencils {
         // One search over the nodes and their supports serves the octants' rows and Λ's.
         let neighbours = (!support.is_empty())
             .then(|| crate::rk::Neighbours::with_images(&mesh.nodes, support, symmetry));
+        self.updates += 1;
+        let now = self.updates;
+        self.kept.retain(|_, (last, _)| now - *last <= KEPT_UPDATES);
+        let mut kept: Vec<PointValues> = points
+            .iter()
+            .map(|i| self.kept.remove(i).map(|(_, v)| v).unwrap_or_default())
+            .collect();
         let rows = crate::rk::smoothed_rows(
             mesh,
             adjacent,
@@ -123,14 +144,23 @@ impl LiveStencils {
             links,
             points,
             unchanged,
+            Some(&mut kept),
         )?;
+        for (&i, values) in points.iter().zip(kept) {
+            if !values.is_empty() {
+                self.kept.insert(i, (now, values));
+            }
+        }
         let n = mesh.nodes.len();
         let offsets = &ni.subcell_offsets;
+        // Only the octants whose rows changed are swapped in; the others keep theirs.
+        let changed = |i: usize, slot: usize| unchanged.is_none_or(|u| !u(i, adjacent[i][slot].0));
         ni.subcells.replace_rows(
             points.iter().zip(&rows).flat_map(|(&i, r)| {
                 r.cells
                     .iter()
                     .enumerate()
+                    .filter(move |&(slot, _)| changed(i, slot))
                     .map(move |(slot, cell)| (offsets[i] + slot, &cell[..]))
             }),
             n,
@@ -155,6 +185,7 @@ impl LiveStencils {
                     r.cell_images
                         .iter()
                         .enumerate()
+                        .filter(move |&(slot, _)| changed(i, slot))
                         .map(move |(slot, cell)| (offsets[i] + slot, &cell[..]))
                 }),
                 n,
@@ -204,6 +235,11 @@ impl LiveStencils {
     /// Memory held (bytes).
     pub(super) fn bytes(&self) -> usize {
         self.integration.bytes()
+            + self
+                .kept
+                .values()
+                .map(|(_, v)| 16 + crate::rk::point_values_bytes(v))
+                .sum::<usize>()
             + self
                 .bases
                 .as_ref()
