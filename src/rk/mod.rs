@@ -601,8 +601,10 @@ mod tests {
             }
             let rows = |kept: Option<&mut [PointValues]>| {
                 let (c, n) = (Some(&coupling[..]), Some(&neighbours));
-                smoothed_rows(&mesh, &adjacent, &ni, &support, n, c, None, &all, None, kept)
-                    .unwrap()
+                smoothed_rows(
+                    &mesh, &adjacent, &ni, &support, n, c, None, &all, None, kept,
+                )
+                .unwrap()
             };
             let fresh = rows(None);
             let summed = rows(Some(&mut kept));
@@ -613,7 +615,10 @@ mod tests {
             ever_kept |= kept.iter().any(|v| !v.is_empty());
         }
         assert!(ever_kept, "no values were kept while the front crossed");
-        assert!(kept.iter().all(Vec::is_empty), "values left with every R at 1");
+        assert!(
+            kept.iter().all(Vec::is_empty),
+            "values left with every R at 1"
+        );
     }
 
     /// The grid finds exactly the nodes a brute-force search finds, in increasing order, for
