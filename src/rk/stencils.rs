@@ -80,6 +80,7 @@ enum Entry {
 /// whose kernel covers the point. The RK functions are evaluated only where R(x) > 0, over the
 /// kernel neighbours among `candidates` (the octant's, [`octant_candidates`]); `scale` is
 /// their basis scaling.
+///
 /// With `kept` (the octant's kept values and the face point's number among them), the RK
 /// values at the point are taken from it once computed, and kept in it when computed here.
 #[allow(clippy::too_many_arguments)]

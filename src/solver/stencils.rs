@@ -238,7 +238,10 @@ impl LiveStencils {
             + self
                 .kept
                 .values()
-                .map(|(_, v)| 16 + crate::rk::point_values_bytes(v))
+                .map(|(_, v)| {
+                    std::mem::size_of::<(usize, (u64, PointValues))>()
+                        + crate::rk::point_values_bytes(v)
+                })
                 .sum::<usize>()
             + self
                 .bases
