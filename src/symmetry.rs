@@ -19,6 +19,23 @@
 
 use crate::{Mat3, Vec3};
 
+/// The diagonal of M for each image: −1 along the axes whose bit is set.
+const MIRROR_SIGNS: [[f64; 3]; 8] = {
+    let mut signs = [[1.0; 3]; 8];
+    let mut image = 0;
+    while image < 8 {
+        let mut axis = 0;
+        while axis < 3 {
+            if image & (1 << axis) != 0 {
+                signs[image][axis] = -1.0;
+            }
+            axis += 1;
+        }
+        image += 1;
+    }
+    signs
+};
+
 /// The symmetry planes of a model and the planes each point lies on.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Symmetry {
@@ -71,13 +88,14 @@ impl Symmetry {
 
     /// The images, across the planes `image`, of the vectors whose components along those
     /// planes' axes change sign: M v.
-    pub fn vector(image: u8, mut v: Vec3) -> Vec3 {
-        for axis in 0..3 {
-            if image & (1 << axis) != 0 {
-                v[axis] = -v[axis];
-            }
-        }
-        v
+    ///
+    /// Written as a product with the signs of M's diagonal, without a branch: the Λ products
+    /// of a symmetric RK model take this for every entry, and the test per axis was two thirds
+    /// of their instructions. A product with ±1 is exact, so the result is −vₐ to the bit.
+    #[inline]
+    pub fn vector(image: u8, v: Vec3) -> Vec3 {
+        let sign = &MIRROR_SIGNS[usize::from(image & 7)];
+        Vec3::new(v.x * sign[0], v.y * sign[1], v.z * sign[2])
     }
 
     /// M A M for the planes `image`.
@@ -151,5 +169,27 @@ mod tests {
             vec![0b010],
             "a node on a plane is its own image across it"
         );
+    }
+
+    /// M v negates exactly the components along the image's axes, to the bit (signed zeros
+    /// included), and keeps the others.
+    #[test]
+    fn vector_images_negate_their_axes_to_the_bit() {
+        let v = Vec3::new(0.1 + 0.2, -0.0, 3.0e-300);
+        for image in 0..8u8 {
+            let m = Symmetry::vector(image, v);
+            for axis in 0..3 {
+                let expected = if image & (1 << axis) != 0 {
+                    -v[axis]
+                } else {
+                    v[axis]
+                };
+                assert_eq!(
+                    m[axis].to_bits(),
+                    expected.to_bits(),
+                    "image {image}, axis {axis}"
+                );
+            }
+        }
     }
 }

@@ -363,17 +363,22 @@ fn ratio(a: Vec3, b: Vec3) -> Vec3 {
 }
 
 /// out = A x over one chunk of rows starting at `first`.
+///
+/// The entries of a row are walked as slices, zipped, so that only the column's lookup in `x`
+/// is bounds-checked.
 fn multiply_chunk(a: &Csr, x: &[Vec3], first: usize, out: &mut [Vec3]) {
     for (k, o) in out.iter_mut().enumerate() {
         let i = first + k;
+        let span = a.offsets[i]..a.offsets[i + 1];
+        let entries = a.columns[span.clone()].iter().zip(&a.values[span.clone()]);
         let mut sum = Vec3::zeros();
         if a.images.is_empty() {
-            for e in a.offsets[i]..a.offsets[i + 1] {
-                sum += x[a.columns[e] as usize] * a.values[e];
+            for (&j, &value) in entries {
+                sum += x[j as usize] * value;
             }
         } else {
-            for e in a.offsets[i]..a.offsets[i + 1] {
-                sum += Symmetry::vector(a.images[e], x[a.columns[e] as usize]) * a.values[e];
+            for ((&j, &value), &image) in entries.zip(&a.images[span]) {
+                sum += Symmetry::vector(image, x[j as usize]) * value;
             }
         }
         *o = sum;
@@ -468,14 +473,20 @@ fn bicgstab(
             .zip(z.par_chunks_mut(CHUNK))
             .enumerate()
             .map(|(c, ((xc, rc), zc))| {
-                let first = c * CHUNK;
+                let span = c * CHUNK..c * CHUNK + xc.len();
                 let mut m = Vec3::zeros();
-                for k in 0..xc.len() {
-                    let i = first + k;
-                    xc[k] += alpha.component_mul(&y[i]);
-                    rc[k] -= alpha.component_mul(&v[i]);
-                    zc[k] = rc[k].component_mul(&inverse_diagonal[i]);
-                    m = sup(m, rc[k].abs());
+                let given = y[span.clone()].iter().zip(&v[span.clone()]);
+                for ((((x, r), z), (y, v)), d) in xc
+                    .iter_mut()
+                    .zip(rc.iter_mut())
+                    .zip(zc.iter_mut())
+                    .zip(given)
+                    .zip(&inverse_diagonal[span])
+                {
+                    *x += alpha.component_mul(y);
+                    *r -= alpha.component_mul(v);
+                    *z = r.component_mul(d);
+                    m = sup(m, r.abs());
                 }
                 m
             })
@@ -510,16 +521,21 @@ fn bicgstab(
             .enumerate()
             .map(|(c, (xc, rc))| {
                 let first = c * CHUNK;
+                let span = first..first + xc.len();
                 let (mut rho, mut m, mut at) = (Vec3::zeros(), Vec3::zeros(), first);
-                for k in 0..xc.len() {
-                    let i = first + k;
-                    xc[k] += omega.component_mul(&z[i]);
-                    rc[k] -= omega.component_mul(&t[i]);
-                    rho += rc[k].component_mul(&shadow[i]);
-                    if rc[k].amax() > m.max() {
+                let given = z[span.clone()].iter().zip(&t[span.clone()]);
+                for (i, ((x, r), ((z, t), h))) in span.clone().zip(
+                    xc.iter_mut()
+                        .zip(rc.iter_mut())
+                        .zip(given.zip(&shadow[span])),
+                ) {
+                    *x += omega.component_mul(z);
+                    *r -= omega.component_mul(t);
+                    rho += r.component_mul(h);
+                    if r.amax() > m.max() {
                         at = i;
                     }
-                    m = sup(m, rc[k].abs());
+                    m = sup(m, r.abs());
                 }
                 ([rho], m, at)
             })
