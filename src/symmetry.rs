@@ -90,9 +90,8 @@ impl Symmetry {
     /// planes' axes change sign: M v.
     ///
     /// Written as a product with the signs of M's diagonal, without a branch: the Λ products
-    /// of a symmetric RK model take this for every entry, and the test per axis was two thirds
+    /// of a symmetric RK model take this for every entry, and the test per axis was two fifths
     /// of their instructions. A product with ±1 is exact, so the result is −vₐ to the bit.
-    #[inline]
     pub fn vector(image: u8, v: Vec3) -> Vec3 {
         let sign = &MIRROR_SIGNS[usize::from(image & 7)];
         Vec3::new(v.x * sign[0], v.y * sign[1], v.z * sign[2])

@@ -279,8 +279,9 @@ impl Stencils {
         &self.nodes[self.range(r)]
     }
 
-    /// Row r's weights, one per entry of its span.
-    #[inline]
+    /// Row r's weights, one per entry of its span. Always inlined: the gradients of every
+    /// point and sub-cell call it once per row.
+    #[inline(always)]
     pub fn row_weights(&self, r: usize) -> &[Vec3] {
         match &self.weights {
             Weights::Entries(weights) => &weights[self.range(r)],
