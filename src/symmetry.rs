@@ -89,9 +89,9 @@ impl Symmetry {
     /// The images, across the planes `image`, of the vectors whose components along those
     /// planes' axes change sign: M v.
     ///
-    /// Written as a product with the signs of M's diagonal, without a branch: the Λ products
-    /// of a symmetric RK model take this for every entry, and the test per axis was two fifths
-    /// of their instructions. A product with ±1 is exact, so the result is −vₐ to the bit.
+    /// A product with the signs of M's diagonal, without a branch: the Λ products of a
+    /// symmetric RK model take this for every entry, where a test per axis costs two fifths of
+    /// their instructions. A product with ±1 is exact, so the result is −vₐ to the bit.
     pub fn vector(image: u8, v: Vec3) -> Vec3 {
         let sign = &MIRROR_SIGNS[usize::from(image & 7)];
         Vec3::new(v.x * sign[0], v.y * sign[1], v.z * sign[2])
@@ -99,14 +99,8 @@ impl Symmetry {
 
     /// M A M for the planes `image`.
     pub fn tensor(image: u8, a: &Mat3) -> Mat3 {
-        let sign = |c: usize| {
-            if image & (1 << c) != 0 {
-                -1.0
-            } else {
-                1.0
-            }
-        };
-        Mat3::from_fn(|r, c| sign(r) * sign(c) * a[(r, c)])
+        let sign = &MIRROR_SIGNS[usize::from(image & 7)];
+        Mat3::from_fn(|r, c| sign[r] * sign[c] * a[(r, c)])
     }
 
     /// ½ (A + M A M) for each plane of `planes` in turn: the entries that pair a plane's axis
