@@ -58,6 +58,13 @@ pub fn columns(columns: &[[f64; 3]; 3]) -> Mat3 {
     Mat3::from_column_slice(columns.as_flattened())
 }
 
+/// The columns of A, for [`add_outers`] to add to.
+#[inline(always)]
+pub fn to_columns(a: &Mat3) -> [[f64; 3]; 3] {
+    let a = a.as_slice();
+    [[a[0], a[1], a[2]], [a[3], a[4], a[5]], [a[6], a[7], a[8]]]
+}
+
 /// A⁻¹, or none when det A = 0 (as `Matrix3::try_inverse`).
 #[inline(always)]
 pub fn inverse(a: &Mat3) -> Option<Mat3> {
@@ -114,6 +121,7 @@ mod tests {
             add_outers(&mut sums, [&h, &g], &g);
             assert_eq!(columns(&sums[0]), g * h.transpose() + h * g.transpose());
             assert_eq!(columns(&sums[1]), h * h.transpose() + g * g.transpose());
+            assert_eq!(columns(&to_columns(&a)), a);
         }
         assert_eq!(inverse(&Mat3::zeros()), None);
     }

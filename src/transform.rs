@@ -69,6 +69,10 @@ struct Csr {
     columns: Vec<u32>,
     values: Vec<f64>,
     images: Vec<u8>,
+    /// Per row, the first entry with an image (the row's end if none), with `images`: the
+    /// entries before it are summed without the image's signs (a product with +1 is exact,
+    /// so the sum is the same to the bit). A row of Λ lists its direct entries first.
+    first_image: Vec<usize>,
 }
 
 impl Csr {
@@ -87,6 +91,16 @@ impl Csr {
         }
         if csr.images.iter().all(|&image| image == 0) {
             csr.images = Vec::new();
+        } else {
+            csr.first_image = csr
+                .offsets
+                .windows(2)
+                .map(|row| {
+                    (row[0]..row[1])
+                        .find(|&e| csr.images[e] != 0)
+                        .unwrap_or(row[1])
+                })
+                .collect();
         }
         csr
     }
@@ -114,7 +128,11 @@ impl Csr {
     }
 
     fn bytes(&self) -> usize {
-        self.offsets.len() * 8 + self.columns.len() * 4 + self.values.len() * 8 + self.images.len()
+        self.offsets.len() * 8
+            + self.columns.len() * 4
+            + self.values.len() * 8
+            + self.images.len()
+            + self.first_image.len() * 8
     }
 }
 
@@ -365,19 +383,19 @@ fn ratio(a: Vec3, b: Vec3) -> Vec3 {
 /// out = A x over one chunk of rows starting at `first`.
 ///
 /// The entries of a row are walked as slices, zipped, so that only the column's lookup in `x`
-/// is bounds-checked.
+/// is bounds-checked; those before the row's first mirror image in a plain loop.
 fn multiply_chunk(a: &Csr, x: &[Vec3], first: usize, out: &mut [Vec3]) {
     for (k, o) in out.iter_mut().enumerate() {
         let i = first + k;
-        let span = a.offsets[i]..a.offsets[i + 1];
-        let entries = a.columns[span.clone()].iter().zip(&a.values[span.clone()]);
+        let (start, end) = (a.offsets[i], a.offsets[i + 1]);
+        let split = a.first_image.get(i).copied().unwrap_or(end);
         let mut sum = Vec3::zeros();
-        if a.images.is_empty() {
-            for (&j, &value) in entries {
-                sum += x[j as usize] * value;
-            }
-        } else {
-            for ((&j, &value), &image) in entries.zip(&a.images[span]) {
+        for (&j, &value) in a.columns[start..split].iter().zip(&a.values[start..split]) {
+            sum += x[j as usize] * value;
+        }
+        if split < end {
+            let mirrored = a.columns[split..end].iter().zip(&a.values[split..end]);
+            for ((&j, &value), &image) in mirrored.zip(&a.images[split..end]) {
                 sum += Symmetry::vector(image, x[j as usize]) * value;
             }
         }

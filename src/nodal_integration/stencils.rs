@@ -621,7 +621,8 @@ impl ImageStencils {
 
     /// Adds row r's image terms to the gradients of the positions `x` and velocities `v`:
     /// Σ x_J' ⊗ g_rJ' and Σ v_J' ⊗ g_rJ' over the images J' of its entries, x_J' and v_J' the
-    /// mirror images of x_J and v_J across `symmetry`'s planes.
+    /// mirror images of x_J and v_J across `symmetry`'s planes. Over plain column arrays, as
+    /// [`Stencils::gradients`]: the same to the bit as `gx += x_J' gᵀ`.
     #[inline]
     pub fn add_gradients(
         &self,
@@ -631,12 +632,15 @@ impl ImageStencils {
         (gx, gv): (&mut crate::Mat3, &mut crate::Mat3),
     ) {
         let s = &self.stencils;
-        for e in s.range(row) {
-            let (j, image) = (s.nodes[e] as usize, self.images[e]);
-            let g = s.weight(row, e).transpose();
-            *gx += symmetry.point(image, x[j]) * g;
-            *gv += Symmetry::vector(image, v[j]) * g;
+        let mut sums = [crate::mat3::to_columns(gx), crate::mat3::to_columns(gv)];
+        let entries = s.row_nodes(row).iter().zip(s.row_weights(row));
+        for ((&j, g), &image) in entries.zip(&self.images[s.range(row)]) {
+            let j = j as usize;
+            let images = [&symmetry.point(image, x[j]), &Symmetry::vector(image, v[j])];
+            crate::mat3::add_outers(&mut sums, images, g);
         }
+        *gx = crate::mat3::columns(&sums[0]);
+        *gv = crate::mat3::columns(&sums[1]);
     }
 
     /// Σ_r M T_r g_rJ' over the entries on images J' of node J: the force that the row tensors

@@ -200,19 +200,21 @@ impl PointUpdate<'_> {
         let material = self.model.material_of(i);
         let failed = self.failed.is_some_and(|f| f[i]);
         // The sub-cells' (Fₖ, Ḟₖ), once: the stabilization's, and a mean row's F.
-        let mut on_stack = [(Mat3::zeros(), Mat3::zeros()); 8];
-        let mut on_heap = Vec::new();
         let cells = subcell_tensor.len();
-        let subcell_grads = if cells <= on_stack.len() {
-            &mut on_stack[..cells]
-        } else {
-            on_heap.resize(cells, (Mat3::zeros(), Mat3::zeros()));
-            &mut on_heap[..]
-        };
+        let (mut on_stack, mut on_heap) = ([(Mat3::zeros(), Mat3::zeros()); 8], Vec::new());
+        let subcell_grads = scratch(&mut on_stack, &mut on_heap, cells);
         self.subcell_gradients(i, subcell_grads);
         let mean_row = self.ni.mean_rows[i];
+        // A mean row's sub-cell shares Vₖ / V, once: for its F and for its tensor's way to the
+        // nodes.
+        let (mut on_stack, mut on_heap) = ([0.0; 8], Vec::new());
+        let shares = scratch(
+            &mut on_stack,
+            &mut on_heap,
+            if mean_row { cells } else { 0 },
+        );
         let (mut f, mut f_dot) = if mean_row {
-            self.mean_of_subcells(i, subcell_grads)
+            self.mean_of_subcells(i, subcell_grads, shares)
         } else {
             self.ni.points.gradients(i, self.x, self.v)
         };
@@ -295,11 +297,9 @@ impl PointUpdate<'_> {
         if mean_row {
             // g_IJ = Σₖ (Vₖ / V) g^k_J: the point's tensor goes through its sub-cells'
             // stencils, and the gather skips its own row.
-            let range = self.ni.subcell_offsets[i]..self.ni.subcell_offsets[i + 1];
-            for (slot, k) in range.enumerate() {
-                let share = self.ni.subcell_volume[k] / volume;
+            for (tensor, &share) in subcell_tensor.iter_mut().zip(shares.iter()) {
                 if share != 0.0 {
-                    subcell_tensor[slot] += share * work.tensor;
+                    *tensor += share * work.tensor;
                 }
             }
         }
@@ -325,14 +325,20 @@ impl PointUpdate<'_> {
     }
 
     /// F and Ḟ of a point whose row is the mean of its sub-cells' rows
-    /// ([`NodalIntegration::mean_rows`]): Σₖ (Vₖ / V) (Fₖ, Ḟₖ).
-    fn mean_of_subcells(&self, i: usize, grads: &[(Mat3, Mat3)]) -> (Mat3, Mat3) {
+    /// ([`NodalIntegration::mean_rows`]): Σₖ (Vₖ / V) (Fₖ, Ḟₖ). Sets `shares` to the Vₖ / V.
+    fn mean_of_subcells(
+        &self,
+        i: usize,
+        grads: &[(Mat3, Mat3)],
+        shares: &mut [f64],
+    ) -> (Mat3, Mat3) {
         let ni = self.ni;
         let volume = ni.volume[i];
         let range = ni.subcell_offsets[i]..ni.subcell_offsets[i + 1];
         let (mut f, mut f_dot) = (Mat3::zeros(), Mat3::zeros());
-        for (k, (fk, fk_dot)) in range.zip(grads) {
-            let share = ni.subcell_volume[k] / volume;
+        for ((k, (fk, fk_dot)), share) in range.zip(grads).zip(shares.iter_mut()) {
+            *share = ni.subcell_volume[k] / volume;
+            let share = *share;
             if share != 0.0 {
                 f += share * fk;
                 f_dot += share * fk_dot;
@@ -463,14 +469,8 @@ impl PointUpdate<'_> {
         // Every sub-cell's motion over the step first (nothing changes if one inverted): its
         // D and Hughes–Winget rotation at the mid-step, its strain relative to the point's as
         // the stabilization measures it, and its τₖ at the start rotated with the point.
-        let mut on_stack = [[Mat3::zeros(); 4]; 8];
-        let mut on_heap = Vec::new();
-        let motion = if stress.len() <= on_stack.len() {
-            &mut on_stack[..stress.len()]
-        } else {
-            on_heap.resize(stress.len(), [Mat3::zeros(); 4]);
-            &mut on_heap[..]
-        };
+        let (mut on_stack, mut on_heap) = ([[Mat3::zeros(); 4]; 8], Vec::new());
+        let motion = scratch(&mut on_stack, &mut on_heap, stress.len());
         for (slot, k) in range.clone().enumerate() {
             if ni.subcell_volume[k] == 0.0 {
                 continue;
@@ -597,9 +597,14 @@ impl PointUpdate<'_> {
                     + alpha * (2.0 * mu * strain + Mat3::identity() * (lambda * strain.trace()));
                 if let Some(cap) = step.cap {
                     let dev = material::deviator(tau);
-                    let vm = (1.5 * dev.dot(&dev)).sqrt();
-                    if vm > cap {
-                        *tau -= dev * (1.0 - cap / vm);
+                    let vm_squared = 1.5 * dev.dot(&dev);
+                    // The root only near or past the cap: sqrt is correctly rounded and
+                    // monotonic, so below cap² (1 − 1e-12) the root is below the cap too.
+                    if vm_squared > cap * cap * (1.0 - 1e-12) {
+                        let vm = vm_squared.sqrt();
+                        if vm > cap {
+                            *tau -= dev * (1.0 - cap / vm);
+                        }
                     }
                 }
                 if let Some(cap) = step.pressure_cap.filter(|_| det_k >= CRUSHED_SUBCELL * det) {
@@ -621,6 +626,17 @@ impl PointUpdate<'_> {
             subcell_sum += vk * *tau;
         }
         Some(subcell_sum)
+    }
+}
+
+/// A scratch slice of `len` copies of the stack array's first value: on the stack when it
+/// fits, on the heap otherwise (a point with more than eight sub-cells).
+fn scratch<'a, T: Copy>(stack: &'a mut [T; 8], heap: &'a mut Vec<T>, len: usize) -> &'a mut [T] {
+    if len <= stack.len() {
+        &mut stack[..len]
+    } else {
+        heap.resize(len, stack[0]);
+        &mut heap[..]
     }
 }
 
