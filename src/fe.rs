@@ -105,12 +105,15 @@ pub fn cofactor(a: &Mat3) -> Mat3 {
 pub fn characteristic_length(x: &[Vec3; 8]) -> (f64, f64) {
     let dn = shape_gradients([0.0; 3]);
     let volume = 8.0 * jacobian(x, &dn).determinant();
-    let mut max_area: f64 = 0.0;
+    // One root for the six faces: sqrt and the halving are monotonic and correctly rounded,
+    // so half the root of the largest square is the largest half-root, to the bit.
+    let mut max_squared: f64 = 0.0;
     for face in crate::mesh::HEX_FACES {
         let d1 = x[face[2]] - x[face[0]];
         let d2 = x[face[3]] - x[face[1]];
-        max_area = max_area.max(0.5 * d1.cross(&d2).norm());
+        max_squared = max_squared.max(d1.cross(&d2).norm_squared());
     }
+    let max_area = 0.5 * max_squared.sqrt();
     (volume, volume / max_area)
 }
 
