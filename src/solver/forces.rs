@@ -629,8 +629,9 @@ impl PointUpdate<'_> {
     }
 }
 
-/// A scratch slice of `len` copies of the stack array's first value: on the stack when it
-/// fits, on the heap otherwise (a point with more than eight sub-cells).
+/// A scratch slice of `len` entries: the first `len` of `stack` when they fit, otherwise `heap`
+/// filled with `len` copies of `stack[0]` (a point with more than eight sub-cells). Callers
+/// pass a stack array of one value.
 fn scratch<'a, T: Copy>(stack: &'a mut [T; 8], heap: &'a mut Vec<T>, len: usize) -> &'a mut [T] {
     if len <= stack.len() {
         &mut stack[..len]
