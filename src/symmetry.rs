@@ -90,8 +90,9 @@ impl Symmetry {
     /// planes' axes change sign: M v.
     ///
     /// A product with the signs of M's diagonal, without a branch: the Λ products of a
-    /// symmetric RK model take this for every entry, where a test per axis costs two fifths of
-    /// their instructions. A product with ±1 is exact, so the result is −vₐ to the bit.
+    /// symmetric RK model take this for every entry from a row's first image on, where a test
+    /// per axis cost two fifths of their instructions. A product with ±1 is exact, so the
+    /// result is −vₐ to the bit.
     pub fn vector(image: u8, v: Vec3) -> Vec3 {
         let sign = &MIRROR_SIGNS[usize::from(image & 7)];
         Vec3::new(v.x * sign[0], v.y * sign[1], v.z * sign[2])
